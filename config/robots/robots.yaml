@@ -1,0 +1,24 @@
+# Robot registry: scenarios name an arm's `robot` from this file.
+# urdf: a path relative to this file, or pybullet_data:<path inside pybullet_data>.
+# tool_link / tool_offset: the tool (grasp) frame, as an offset from that link's frame.
+# torque_limits: the real actuators' limits (N*m), one per joint; the URDF's may be placeholders.
+# joint_damping: viscous damping (N*m*s/rad) the simulator applies to every joint; the
+#   controller models the same value.
+iiwa14:
+  urdf: pybullet_data:kuka_iiwa/model.urdf
+  tool_link: lbr_iiwa_link_7
+  tool_offset: {position: [0.0, 0.0, 0.045], rpy: [0.0, 0.0, 0.0]}
+  torque_limits: [320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]
+  joint_damping: 0.0
+  source: >-
+    KUKA LBR iiwa 14 R820 data sheet (max. torques A1-A7); kinematics and inertias
+    from pybullet_data/kuka_iiwa/model.urdf, whose effort limits (300) are placeholders.
+ur5e:
+  urdf: ur5e.urdf
+  tool_link: tool0
+  tool_offset: {position: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
+  torque_limits: [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+  joint_damping: 0.0
+  source: >-
+    Universal Robots UR5e DH parameters, masses and centres of mass (UR's published
+    DH page); inertias from Universal_Robots_ROS2_Description physical_parameters.yaml.

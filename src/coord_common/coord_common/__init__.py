@@ -1,0 +1,1 @@
+"""Shared ROS-free core: SE(3) helpers, object and arm models, load distribution, trajectories, scenario config."""

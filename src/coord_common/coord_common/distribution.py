@@ -1,0 +1,71 @@
+"""Load distribution and internal forces (memo (4), (30), (36)-(39), Appendix).
+
+G is the grasp map (n_x x 6k), F stacks the k contact wrenches. Moments are
+taken about each grasp frame's origin, axes world-aligned, in N and N*m: the
+weighted norm F^T P F depends on that choice (READING-NOTES section 6).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def weighted_pinv(G: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """G_P^+ = P^-1 G^T (G P^-1 G^T)^-1 (4, 30, A2).
+
+    `P` is SPD: a full matrix, or a 1-D array holding a diagonal. Then
+    G G_P^+ = I and G_P^+ f minimizes F^T P F over G F = f (Appendix, claim 2).
+    """
+    if P.ndim == 1:
+        PinvGt = G.T / P[:, None]
+    else:
+        PinvGt = np.linalg.solve(P, G.T)
+    A = G @ PinvGt
+    return np.linalg.solve(A, PinvGt.T).T  # A symmetric: (A^-1 (P^-1 G^T)^T)^T
+
+
+def null_space_projector(G: np.ndarray) -> np.ndarray:
+    """Orthogonal projector onto null(G) (the internal forces): I - G^+ G."""
+    Gp = np.linalg.pinv(G)
+    return np.eye(G.shape[1]) - Gp @ G
+
+
+def internal_force(G: np.ndarray, F_request: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Split a requested contact-wrench vector into its internal part F_I in
+    null(G) (Euclidean projection) and the rest, which would move the object
+    and is therefore not a squeeze (36)-(39). Returns (F_I, not_internal)."""
+    F_I = null_space_projector(G) @ F_request
+    return F_I, F_request - F_I
+
+
+def squeeze_request(grasp_positions: list[np.ndarray], pairs: list[tuple[int, int, float]]) -> np.ndarray:
+    """Contact wrenches for squeezes between pairs of grasps (36)-(39).
+
+    For pair (i, j, f) grasp i pushes towards grasp j with force f and grasp j
+    towards grasp i with f (f < 0 pulls apart). The two forces are equal,
+    opposite and along the line through both origins, so for a rigid object
+    the request is internal: it lies in null(G)."""
+    k = len(grasp_positions)
+    F = np.zeros(6 * k)
+    for i, j, f in pairs:
+        d = grasp_positions[j] - grasp_positions[i]
+        n = np.linalg.norm(d)
+        if n < 1e-9:
+            raise ValueError(f"grasps {i} and {j} coincide: a squeeze between them has no direction")
+        u = d / n
+        F[6 * i : 6 * i + 3] += f * u
+        F[6 * j : 6 * j + 3] -= f * u
+    return F
+
+
+def block_diag(blocks: list[np.ndarray]) -> np.ndarray:
+    """Block-diagonal matrix of square or rectangular blocks."""
+    rows = sum(b.shape[0] for b in blocks)
+    cols = sum(b.shape[1] for b in blocks)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for b in blocks:
+        out[r : r + b.shape[0], c : c + b.shape[1]] = b
+        r += b.shape[0]
+        c += b.shape[1]
+    return out

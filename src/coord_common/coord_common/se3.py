@@ -1,0 +1,68 @@
+"""SE(3)/SO(3) helpers shared by every package.
+
+Conventions (REP 103): metres, radians, right-handed frames. Quaternions are
+(x, y, z, w) as in ROS messages and PyBullet. Twists and wrenches are
+6-vectors [linear; angular] with world-aligned axes at a stated point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Matrix [v]x with [v]x w = v x w (cheaper than np.cross in hot loops)."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rotation_log(R: np.ndarray) -> np.ndarray:
+    """log map SO(3) -> R^3 (rotation vector)."""
+    return np.asarray(pin.log3(np.asarray(R, dtype=float)))
+
+
+def rotation_exp(w: np.ndarray) -> np.ndarray:
+    """exp map R^3 -> SO(3)."""
+    return np.asarray(pin.exp3(np.asarray(w, dtype=float)))
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Fixed-axis roll-pitch-yaw (URDF convention) to a rotation matrix."""
+    return np.asarray(pin.rpy.rpyToMatrix(*np.asarray(rpy, dtype=float)))
+
+
+def quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = (float(c) for c in q)
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+
+
+def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
+    q = pin.Quaternion(np.asarray(R, dtype=float))
+    q.normalize()
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def make_pose(position: np.ndarray, rotation: np.ndarray) -> pin.SE3:
+    return pin.SE3(np.asarray(rotation, dtype=float), np.asarray(position, dtype=float))
+
+
+def pose_from_xyz_rpy(xyz: np.ndarray, rpy: np.ndarray) -> pin.SE3:
+    return make_pose(np.asarray(xyz, dtype=float), rpy_to_matrix(rpy))
+
+
+def orientation_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+    """World-axes orientation error log(R R_d^T); zero iff R = R_d."""
+    return rotation_log(R @ R_d.T)
+
+
+def shift_twist(twist: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Twist [v; w] at point A (world axes) to point B = A + r: v_B = v_A + w x r."""
+    v, w = twist[:3], twist[3:]
+    return np.concatenate([v + skew(w) @ r, w])
+
+
+def shift_wrench(wrench: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Wrench [f; m] acting at point A (world axes), taken about point B, with
+    r = A - B: m_B = m_A + r x f."""
+    f, m = wrench[:3], wrench[3:]
+    return np.concatenate([f, m + skew(r) @ f])

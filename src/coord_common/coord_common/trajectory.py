@@ -1,0 +1,93 @@
+"""Desired object trajectory x_d(t) on SE(3) through waypoints.
+
+Between waypoints i and i+1 the pose moves along the group's straight line,
+p(s) = p_i + s (p_{i+1} - p_i) and R(s) = R_i exp(s w) with
+w = log(R_i^T R_{i+1}), under a quintic (minimum-jerk) time scaling s(t) that
+starts and ends each segment at rest. With a constant body axis w, the world
+angular velocity and acceleration are exact: omega = sd R_i w, omegad = sdd R_i w.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coord_common.se3 import rotation_exp, rotation_log, rpy_to_matrix
+
+
+def min_jerk(tau: float) -> tuple[float, float, float]:
+    """s, ds/dtau, d2s/dtau2 of the quintic 10 t^3 - 15 t^4 + 6 t^5 on [0, 1]."""
+    t = min(max(tau, 0.0), 1.0)
+    t2, t3 = t * t, t * t * t
+    return (
+        10 * t3 - 15 * t2 * t2 + 6 * t3 * t2,
+        30 * t2 - 60 * t3 + 30 * t2 * t2,
+        60 * t - 180 * t2 + 120 * t3,
+    )
+
+
+@dataclass
+class PoseSample:
+    """Desired root pose and its world-axes derivatives at one instant."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    acceleration: np.ndarray
+    angular_acceleration: np.ndarray
+
+
+class SE3Trajectory:
+    """Rest-to-rest segments through timed waypoints; holds the last pose after."""
+
+    def __init__(self, times: list[float], positions: list[np.ndarray], rotations: list[np.ndarray]):
+        if not (len(times) == len(positions) == len(rotations)) or not times:
+            raise ValueError("times, positions and rotations must be non-empty and of equal length")
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError("waypoint times must increase")
+        self.times = np.asarray(times, dtype=float)
+        self.positions = [np.asarray(p, dtype=float) for p in positions]
+        self.rotations = [np.asarray(R, dtype=float) for R in rotations]
+        self.axes = [rotation_log(a.T @ b) for a, b in zip(self.rotations, self.rotations[1:])]
+
+    @classmethod
+    def from_waypoints(cls, waypoints) -> SE3Trajectory:
+        return cls(
+            [w.time for w in waypoints], [w.position for w in waypoints], [rpy_to_matrix(w.rpy) for w in waypoints]
+        )
+
+    @property
+    def end_time(self) -> float:
+        return float(self.times[-1])
+
+    def sample(self, t: float) -> PoseSample:
+        z = np.zeros(3)
+        if len(self.times) == 1 or t >= self.times[-1]:
+            return PoseSample(self.positions[-1], self.rotations[-1], z, z, z, z)
+        if t <= self.times[0]:
+            return PoseSample(self.positions[0], self.rotations[0], z, z, z, z)
+        i = int(np.searchsorted(self.times, t, side="right") - 1)
+        T = self.times[i + 1] - self.times[i]
+        s, ds, dds = min_jerk((t - self.times[i]) / T)
+        sd, sdd = ds / T, dds / (T * T)
+        dp = self.positions[i + 1] - self.positions[i]
+        w_world = self.rotations[i] @ self.axes[i]
+        return PoseSample(
+            position=self.positions[i] + s * dp,
+            rotation=self.rotations[i] @ rotation_exp(s * self.axes[i]),
+            velocity=sd * dp,
+            angular_velocity=sd * w_world,
+            acceleration=sdd * dp,
+            angular_acceleration=sdd * w_world,
+        )
+
+
+def pose_error(
+    position: np.ndarray, rotation: np.ndarray, velocity: np.ndarray, angular_velocity: np.ndarray, desired: PoseSample
+) -> tuple[np.ndarray, np.ndarray]:
+    """e = x - x_d and its rate, world axes: [p - p_d; log(R R_d^T)] and [v - v_d; w - w_d]."""
+    e = np.concatenate([position - desired.position, rotation_log(rotation @ desired.rotation.T)])
+    ed = np.concatenate([velocity - desired.velocity, angular_velocity - desired.angular_velocity])
+    return e, ed

@@ -1,0 +1,125 @@
+"""The coordinator's half of the decentralized law (40)-(43), corrected.
+
+    a    = xdd_d - K_v ed - K_p e                         (17, 40, 41)
+    psi  = G^T a + (d/dt G^T) xd                           (43)
+    F_s  = G_P^+ (M_o a + N_o) + F_Ic,  F_Ic in null(G)     (41, 39)
+
+e = x - x_d is taken in world axes at the object's root origin, position
+error p - p_d and orientation error log(R R_d^T) (READING-NOTES 5); the
+commanded world acceleration is then converted to Pinocchio's root-axes
+generalized acceleration, so that M_o a + N_o is exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coord_common.distribution import internal_force, squeeze_request, weighted_pinv
+from coord_common.object_model import ObjectModel, root_acceleration_from_world, root_pose, root_world_velocity
+from coord_common.trajectory import SE3Trajectory, pose_error
+
+
+@dataclass
+class CoordinatorOutput:
+    psi: np.ndarray  # 6k desired contact accelerations (classical, world axes)
+    f_s: np.ndarray  # 6k contact wrenches on the object (world axes, at grasp origins)
+    error: np.ndarray  # e (6): position, orientation
+    error_rate: np.ndarray  # ed (6)
+    accel: np.ndarray  # a, root-axes generalized acceleration (nv)
+    f_internal: np.ndarray  # F_Ic actually commanded (in null(G))
+    f_not_internal: np.ndarray  # the part of the squeeze request dropped
+
+
+class CoordinatorLaw:
+    """Computes psi and F_s for the grasping arms from the object's state."""
+
+    def __init__(
+        self,
+        model: ObjectModel,
+        trajectory: SE3Trajectory,
+        kp: np.ndarray,
+        kv: np.ndarray,
+        P: np.ndarray,
+        squeeze_pairs: list[tuple[int, int, float]] | None = None,
+    ):
+        if model.nv != 6:
+            raise NotImplementedError(
+                "the coordinator tracks rigid objects (nv = 6); relative joints need joint targets"
+            )
+        self.model = model
+        self.trajectory = trajectory
+        self.kp = np.asarray(kp, dtype=float)
+        self.kv = np.asarray(kv, dtype=float)
+        if P.shape not in ((6 * model.k,), (6 * model.k, 6 * model.k)):
+            raise ValueError(f"P must be {6 * model.k} (diagonal) or {6 * model.k}x{6 * model.k}, got {P.shape}")
+        self.P = P
+        self.squeeze_pairs = list(squeeze_pairs or [])
+
+    def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
+        """a (root axes) and the world-axes error e, ed at time t."""
+        p, R = root_pose(q)
+        vel, omega = root_world_velocity(R, v)
+        d = self.trajectory.sample(t)
+        e, ed = pose_error(p, R, vel, omega, d)
+        acc_w = np.concatenate([d.acceleration, d.angular_acceleration]) - self.kv * ed - self.kp * e
+        return root_acceleration_from_world(R, v, acc_w[:3], acc_w[3:]), e, ed
+
+    def internal_force_command(self) -> tuple[np.ndarray, np.ndarray]:
+        """F_Ic from the configured squeezes, projected onto null(G) (36)-(39)."""
+        G = self.model.grasp_map()
+        if not self.squeeze_pairs:
+            z = np.zeros(G.shape[1])
+            return z, z.copy()
+        positions = [X.translation for X in self.model.grasp_poses()]
+        return internal_force(G, squeeze_request(positions, self.squeeze_pairs))
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> CoordinatorOutput:
+        m = self.model
+        m.update(q, v)
+        a, e, ed = self.desired_acceleration(t, q, v)
+        G = m.grasp_map()
+        psi = G.T @ a + m.grasp_drift()
+        F_Ic, dropped = self.internal_force_command()
+        f_s = weighted_pinv(G, self.P) @ (m.mass_matrix() @ a + m.nonlinear_effects()) + F_Ic
+        return CoordinatorOutput(psi, f_s, e, ed, a, F_Ic, dropped)
+
+
+def weight_matrix(weights: dict[str, np.ndarray], arm_names: list[str]) -> np.ndarray:
+    """P for the grasping arms, in their order: block-diagonal of each arm's
+    6x6 weight (diagonal blocks give the memo's (31))."""
+    from coord_common.distribution import block_diag
+
+    return block_diag([weights[a] for a in arm_names])
+
+
+def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> CoordinatorLaw:
+    """The coordinator law of a scenario, over `arm_names` (default: all arms)."""
+    names = arm_names or scenario.arm_names
+    ctrl = scenario.controller
+    obj_spec = scenario.object
+    grasp_order = [scenario.arms[a].grasp for a in names]
+    spec = type(obj_spec)(
+        obj_spec.mass,
+        obj_spec.size,
+        obj_spec.com,
+        obj_spec.inertia,
+        obj_spec.initial_pose,
+        {g: obj_spec.grasps[g] for g in grasp_order},
+    )
+    model = ObjectModel.from_spec(spec, scenario.gravity, ctrl.object_mass_scale)
+    index = {a: i for i, a in enumerate(names)}
+    pairs = [
+        (index[s.between[0]], index[s.between[1]], s.force)
+        for s in ctrl.squeeze
+        if s.between[0] in index and s.between[1] in index
+    ]
+    return CoordinatorLaw(
+        model,
+        SE3Trajectory.from_waypoints(scenario.waypoints),
+        ctrl.kp,
+        ctrl.kv,
+        weight_matrix(ctrl.weights, names),
+        pairs,
+    )

@@ -1,0 +1,225 @@
+"""PyBullet model of a multi-arm cell: the hardware stand-in (ROS-free).
+
+Matched to the controller's Pinocchio models on purpose:
+- link inertias from the URDF (URDF_USE_INERTIA_FROM_FILE), not from meshes;
+- PyBullet's default link damping zeroed, URDF joint damping replaced by the
+  robot registry's value (which the arm model includes);
+- the default velocity motors disabled before torque control;
+- torques clipped to the real actuators' limits (URDF limits are not enforced)
+  and never applied when non-finite.
+Grasps are JOINT_FIXED constraints between the tool frame and the grasp frame,
+whose frames PyBullet takes relative to each link's centre-of-mass frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pybullet as p
+
+from coord_common.config import Scenario
+from coord_common.se3 import make_pose, matrix_to_quat_xyzw, quat_xyzw_to_matrix
+
+
+def _pose(pos, orn) -> pin.SE3:
+    return make_pose(np.asarray(pos), quat_xyzw_to_matrix(orn))
+
+
+class PyBulletCell:
+    """k arms and one box-shaped object, stepped at the scenario's dt."""
+
+    MAX_GRASP_FORCE = 1e5  # N: the constraint must not give way
+
+    def __init__(self, scenario: Scenario, initial_q: dict[str, np.ndarray], gui: bool = False):
+        self.scenario = scenario
+        self.dt = scenario.dt
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        c = self.client
+        p.setGravity(*scenario.gravity, physicsClientId=c)
+        p.setTimeStep(self.dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=scenario.sim.solver_iterations, physicsClientId=c)
+        self.arms: dict[str, dict] = {}
+        for name, spec in scenario.arms.items():
+            base = spec.base.se3()
+            body = p.loadURDF(
+                spec.robot.urdf,
+                base.translation.tolist(),
+                matrix_to_quat_xyzw(base.rotation).tolist(),
+                useFixedBase=True,
+                flags=p.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=c,
+            )
+            joints, link_of = [], {}
+            for j in range(p.getNumJoints(body, physicsClientId=c)):
+                info = p.getJointInfo(body, j, physicsClientId=c)
+                link_of[info[12].decode()] = j
+                if info[2] in (p.JOINT_REVOLUTE, p.JOINT_PRISMATIC):
+                    joints.append(j)
+            for j in range(-1, p.getNumJoints(body, physicsClientId=c)):
+                p.changeDynamics(
+                    body,
+                    j,
+                    linearDamping=0.0,
+                    angularDamping=0.0,
+                    jointDamping=spec.robot.joint_damping,
+                    physicsClientId=c,
+                )
+                p.setCollisionFilterGroupMask(body, j, 0, 0, physicsClientId=c)
+            p.setJointMotorControlArray(body, joints, p.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=c)
+            q0 = initial_q[name]
+            if len(q0) != len(joints):
+                raise ValueError(f"arms.{name}: {len(q0)} initial joint values for {len(joints)} joints")
+            for j, qj in zip(joints, q0):
+                p.resetJointState(body, j, float(qj), 0.0, physicsClientId=c)
+            tool_link = link_of.get(spec.robot.tool_link)
+            if tool_link is None:
+                raise ValueError(f"arms.{name}: URDF has no link {spec.robot.tool_link!r}")
+            self.arms[name] = {
+                "body": body,
+                "joints": joints,
+                "tool_link": tool_link,
+                "tool_offset": spec.robot.tool_offset.se3(),
+                "limits": np.asarray(spec.robot.torque_limits),
+                "constraint": None,
+                "applied": np.zeros(len(joints)),
+                "saturated_steps": 0,
+                "names": [p.getJointInfo(body, j, physicsClientId=c)[1].decode() for j in joints],
+            }
+        self._make_object()
+        self.steps = 0
+        self.nonfinite_commands = 0
+
+    # ------------------------------------------------------------------
+    def _make_object(self) -> None:
+        c, o = self.client, self.scenario.object
+        half = (o.size / 2.0).tolist()
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.8, 0.5, 0.2, 1.0], physicsClientId=c)
+        # PyBullet's inertial frame must be principal: diagonalize the inertia.
+        evals, evecs = np.linalg.eigh(o.inertia)
+        if np.linalg.det(evecs) < 0:
+            evecs[:, 0] *= -1.0
+        self._obj_inertial = make_pose(o.com, evecs)  # CoM frame in the object frame
+        X0 = o.initial_pose.se3()
+        self.object = p.createMultiBody(
+            baseMass=o.mass,
+            baseCollisionShapeIndex=shape,
+            baseVisualShapeIndex=visual,
+            basePosition=X0.translation.tolist(),
+            baseOrientation=matrix_to_quat_xyzw(X0.rotation).tolist(),
+            baseInertialFramePosition=o.com.tolist(),
+            baseInertialFrameOrientation=matrix_to_quat_xyzw(evecs).tolist(),
+            physicsClientId=c,
+        )
+        p.changeDynamics(
+            self.object,
+            -1,
+            localInertiaDiagonal=evals.tolist(),
+            linearDamping=0.0,
+            angularDamping=0.0,
+            physicsClientId=c,
+        )
+        p.setCollisionFilterGroupMask(self.object, -1, 0, 0, physicsClientId=c)
+
+    # ------------------------------------------------------------------ state
+    def joint_state(self, arm: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, applied torque) in the arm's joint order."""
+        a = self.arms[arm]
+        st = p.getJointStates(a["body"], a["joints"], physicsClientId=self.client)
+        return np.array([s[0] for s in st]), np.array([s[1] for s in st]), a["applied"].copy()
+
+    def object_state(self) -> tuple[pin.SE3, np.ndarray]:
+        """Object frame pose and world-axes twist [v; w] of the object frame's origin."""
+        c = self.client
+        pos, orn = p.getBasePositionAndOrientation(self.object, physicsClientId=c)
+        lin, ang = p.getBaseVelocity(self.object, physicsClientId=c)
+        X_com = _pose(pos, orn)  # PyBullet reports the inertial (CoM) frame
+        X = X_com * self._obj_inertial.inverse()
+        w = np.asarray(ang)
+        v = np.asarray(lin) + np.cross(w, X.translation - X_com.translation)
+        return X, np.concatenate([v, w])
+
+    def _link_com_pose(self, body: int, link: int) -> pin.SE3:
+        if link < 0:
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        else:
+            pos, orn = p.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=self.client)[:2]
+        return _pose(pos, orn)
+
+    def tool_pose(self, arm: str) -> pin.SE3:
+        a = self.arms[arm]
+        ls = p.getLinkState(a["body"], a["tool_link"], computeForwardKinematics=True, physicsClientId=self.client)
+        return _pose(ls[4], ls[5]) * a["tool_offset"]
+
+    # ------------------------------------------------------------------ grasps
+    def attach(self, arm: str) -> None:
+        """Fix the arm's tool frame to the object at their current relative pose."""
+        a = self.arms[arm]
+        if a["constraint"] is not None:
+            return
+        X_tool = self.tool_pose(arm)
+        parent = self._link_com_pose(a["body"], a["tool_link"]).inverse() * X_tool
+        child = self._link_com_pose(self.object, -1).inverse() * X_tool
+        cid = p.createConstraint(
+            a["body"],
+            a["tool_link"],
+            self.object,
+            -1,
+            p.JOINT_FIXED,
+            [0, 0, 0],
+            parent.translation.tolist(),
+            child.translation.tolist(),
+            matrix_to_quat_xyzw(parent.rotation).tolist(),
+            matrix_to_quat_xyzw(child.rotation).tolist(),
+            physicsClientId=self.client,
+        )
+        p.changeConstraint(cid, maxForce=self.MAX_GRASP_FORCE, physicsClientId=self.client)
+        a["constraint"] = cid
+        a["parent_frame"] = parent
+
+    def release(self, arm: str) -> None:
+        a = self.arms[arm]
+        if a["constraint"] is not None:
+            p.removeConstraint(a["constraint"], physicsClientId=self.client)
+            a["constraint"] = None
+
+    def is_attached(self, arm: str) -> bool:
+        return self.arms[arm]["constraint"] is not None
+
+    def grasp_wrench(self, arm: str) -> np.ndarray:
+        """Wrench [f; m] the constraint applies to the object, at the grasp (tool)
+        frame's origin, world axes. PyBullet reports the force on the parent (the
+        arm) in world axes and the moment in the parent constraint frame's axes."""
+        a = self.arms[arm]
+        if a["constraint"] is None:
+            return np.zeros(6)
+        r = np.asarray(p.getConstraintState(a["constraint"], physicsClientId=self.client))
+        R_frame = (self._link_com_pose(a["body"], a["tool_link"]) * a["parent_frame"]).rotation
+        return -np.concatenate([r[:3], R_frame @ r[3:]])
+
+    # ------------------------------------------------------------------ stepping
+    def apply_torques(self, arm: str, tau: np.ndarray) -> bool:
+        """Clip to the actuator limits and hold for the next step. A non-finite
+        command is refused (zero torque, counted); returns whether it was clipped."""
+        a = self.arms[arm]
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != a["applied"].shape or not np.all(np.isfinite(tau)):
+            self.nonfinite_commands += 1
+            tau = np.zeros_like(a["applied"])
+        clipped = np.clip(tau, -a["limits"], a["limits"])
+        saturated = bool(np.any(clipped != tau))
+        a["saturated_steps"] += int(saturated)
+        a["applied"] = clipped
+        p.setJointMotorControlArray(
+            a["body"], a["joints"], p.TORQUE_CONTROL, forces=clipped.tolist(), physicsClientId=self.client
+        )
+        return saturated
+
+    def step(self) -> None:
+        """Advance dt. Torque commands last one step: set them again before each."""
+        p.stepSimulation(physicsClientId=self.client)
+        self.steps += 1
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            p.disconnect(self.client)

@@ -1,0 +1,20 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "coord_sim_bridge"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description="PyBullet stand-in for the hardware of a multi-arm cell, and a ROS-free closed-loop runner.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": ["direct_run = coord_sim_bridge.direct_run:main"],
+    },
+)
