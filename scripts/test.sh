@@ -1,11 +1,10 @@
 #!/usr/bin/env bash
-# The whole test suite: bootstraps the venv and workspace, then runs ruff and pytest.
+# The whole test suite: bootstraps the venv and workspace, then runs pytest
+# (the suite includes the ruff lint test).
 #   scripts/test.sh [pytest args...]
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
 coord_bootstrap
 cd "$COORD_ROOT"
-echo "[test] ruff check" >&2
-ruff check src tests
 echo "[test] pytest (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)" >&2
-exec python -m pytest tests "$@"
+exec python -m pytest "$@"

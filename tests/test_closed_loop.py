@@ -1,0 +1,86 @@
+"""Closed loop without middleware: coordinator law + arm laws drive PyBullet,
+whose rigid grasp constraints close the chain. Checked against the simulator's
+own state: the error obeys edd + K_v ed + K_p e = 0 (22), and the measured
+internal force equals the commanded F_Ic (23)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import scenario_path
+from coord_common.config import load_scenario
+from coord_sim_bridge.direct_run import run, squeeze_magnitude
+
+HOLD = "trajectory.waypoints=[{time: 0.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]}]"
+
+
+def hold_scenario(*extra):
+    return load_scenario(scenario_path("two_arm_transport"), [HOLD, *extra])
+
+
+def predicted_error(e0: np.ndarray, t: np.ndarray, kp: float, kv: float) -> np.ndarray:
+    """Solution of edd + kv ed + kp e = 0 from e(0) = e0, ed(0) = 0."""
+    disc = kv * kv - 4 * kp
+    assert abs(disc) < 1e-9, "this helper handles critical damping"
+    w = kv / 2
+    return e0[None, :] * ((1 + w * t) * np.exp(-w * t))[:, None]
+
+
+@pytest.fixture(scope="module")
+def offset_run():
+    scn = hold_scenario()
+    offset = np.array([0.004, -0.003, 0.005, 0.01, -0.008, 0.012])
+    log, report = run(scn, duration=0.6, initial_offset=offset)
+    return scn, offset, log.arrays(), report
+
+
+def test_error_decays_as_the_closed_loop_equation_predicts(offset_run):
+    scn, offset, A, _ = offset_run
+    kp, kv = scn.controller.kp[0], scn.controller.kv[0]
+    t = A["t"]
+    e = np.hstack([A["pos_err"], A["rot_err"]])
+    e0 = -offset  # the object starts where the offset trajectory is not
+    pred = predicted_error(e0, t, kp, kv)
+    dev = np.abs(e - pred).max(axis=0)
+    # Translation: exact but for the time step (seen: 0.3 % of e0; gains 10 % off give 2 %).
+    assert np.all(dev[:3] < 0.006 * np.abs(e0).max()), dev
+    # Rotation: log coordinates make (22) hold to first order in the angle (seen: 0.6 %).
+    assert np.all(dev[3:] < 0.012 * np.abs(e0).max()), dev
+    assert np.abs(e[-1]).max() < 0.02 * np.abs(e0).max()
+
+
+def test_measured_internal_force_equals_the_command(offset_run):
+    scn, _, A, report = offset_run
+    assert report["internal_force_commanded_N"] == pytest.approx(20.0)
+    measured = squeeze_magnitude(A["internal_meas"], 2)
+    # After the transient the squeeze felt is the commanded one (23), within 1 %.
+    late = A["t"] > 0.3
+    assert np.abs(measured[late] - 20.0).max() < 0.2
+    err = A["internal_meas"][late] - A["internal_cmd"][late]
+    assert np.abs(err).max() < 0.2
+
+
+def test_no_squeeze_commanded_means_none_measured():
+    log, report = run(hold_scenario("controller.squeeze=[]"), duration=0.3)
+    A = log.arrays()
+    assert report["internal_force_commanded_N"] == 0.0
+    assert np.abs(A["internal_meas"]).max() < 0.1
+
+
+def test_measured_grasp_wrenches_hold_the_object_up():
+    """The constraint wrenches on the object balance its weight (static hold):
+    checks the sign and frame conventions of the simulator's grasp wrench."""
+    scn = hold_scenario()
+    log, _ = run(scn, duration=0.2)
+    W = log.arrays()["wrench_meas"][-1]
+    total_force = W[0:3] + W[6:9]
+    np.testing.assert_allclose(total_force, [0.0, 0.0, scn.object.mass * 9.81], atol=0.05)
+
+
+def test_transport_tracks_the_trajectory_closely():
+    """A 2 s piece of the transport (lift): sub-millimetre tracking, no saturation."""
+    log, report = run(load_scenario(scenario_path("two_arm_transport")), duration=2.0)
+    assert report["rms_position_error_m"] < 1e-4
+    assert report["rms_orientation_error_rad"] < 1e-3
+    assert report["torque_saturation_fraction"] == 0.0

@@ -1,0 +1,104 @@
+"""Weighted pseudo-inverse (4, 30, Appendix) and internal forces (36)-(39),
+property-based over random grasps and SPD weights."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coord_common.config import ObjectSpec, PoseSpec, box_inertia
+from coord_common.distribution import internal_force, null_space_projector, squeeze_request, weighted_pinv
+from coord_common.object_model import ObjectModel
+
+
+def random_grasp_map(seed: int, k: int) -> tuple[ObjectModel, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    grasps = {f"g{i}": PoseSpec(rng.uniform(-0.5, 0.5, 3), rng.uniform(-np.pi, np.pi, 3)) for i in range(k)}
+    mass = float(rng.uniform(0.5, 10.0))
+    size = rng.uniform(0.1, 1.0, 3)
+    spec = ObjectSpec(mass, size, np.zeros(3), box_inertia(mass, size), PoseSpec(np.zeros(3), np.zeros(3)), grasps)
+    model = ObjectModel.from_spec(spec, np.array([0.0, 0.0, -9.81]))
+    q = pin.randomConfiguration(model.model, -np.ones(7), np.ones(7))
+    model.update(q, rng.normal(size=6))
+    return model, rng
+
+
+def random_spd(rng: np.random.Generator, n: int, diagonal: bool) -> np.ndarray:
+    if diagonal:
+        return rng.uniform(0.1, 10.0, n)
+    A = rng.normal(size=(n, n))
+    return A @ A.T + 0.1 * np.eye(n)
+
+
+cases = st.tuples(st.integers(0, 2**31 - 1), st.integers(2, 4), st.booleans())
+
+
+@settings(max_examples=60, deadline=None)
+@given(cases)
+def test_weighted_pinv_is_a_right_inverse(case):
+    seed, k, diagonal = case
+    model, rng = random_grasp_map(seed, k)
+    G = model.grasp_map()
+    GP = weighted_pinv(G, random_spd(rng, 6 * k, diagonal))
+    np.testing.assert_allclose(G @ GP, np.eye(6), atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cases)
+def test_weighted_pinv_minimizes_the_weighted_norm(case):
+    """F* = G_P^+ f minimizes F^T P F over G F = f (Appendix, claim 2): every
+    other solution F* + F_I, F_I in null(G), costs more."""
+    seed, k, diagonal = case
+    model, rng = random_grasp_map(seed, k)
+    G = model.grasp_map()
+    P = random_spd(rng, 6 * k, diagonal)
+    Pm = np.diag(P) if diagonal else P
+    f = rng.normal(size=6) * 10.0
+    F_star = weighted_pinv(G, P) @ f
+    np.testing.assert_allclose(G @ F_star, f, atol=1e-8)
+    cost = F_star @ Pm @ F_star
+    N = null_space_projector(G)
+    for _ in range(20):
+        F_I = N @ rng.normal(size=6 * k) * rng.uniform(1e-3, 10.0)
+        assert (F_star + F_I) @ Pm @ (F_star + F_I) >= cost - 1e-9 * max(1.0, cost)
+    # First-order optimality: P F* is in range(G^T), i.e. P-orthogonal to null(G).
+    np.testing.assert_allclose(N @ (Pm @ F_star), 0.0, atol=1e-8 * max(1.0, np.abs(Pm @ F_star).max()))
+
+
+@settings(max_examples=60, deadline=None)
+@given(cases)
+def test_projector_is_idempotent_and_internal(case):
+    seed, k, _ = case
+    model, rng = random_grasp_map(seed, k)
+    G = model.grasp_map()
+    N = null_space_projector(G)
+    np.testing.assert_allclose(N @ N, N, atol=1e-10)
+    np.testing.assert_allclose(N, N.T, atol=1e-10)
+    F_I, rest = internal_force(G, rng.normal(size=6 * k))
+    np.testing.assert_allclose(G @ F_I, 0.0, atol=1e-10)
+    # What is dropped is orthogonal to every internal force.
+    np.testing.assert_allclose(N @ rest, 0.0, atol=1e-10)
+    assert np.linalg.matrix_rank(N, tol=1e-9) == 6 * k - 6
+
+
+def test_squeeze_between_grasps_is_internal_and_reports_nothing_dropped(rng):
+    model, _ = random_grasp_map(7, 3)
+    pos = [X.translation for X in model.grasp_poses()]
+    F = squeeze_request(pos, [(0, 1, 20.0), (1, 2, -5.0)])
+    F_I, rest = internal_force(model.grasp_map(), F)
+    np.testing.assert_allclose(rest, 0.0, atol=1e-10)
+    np.testing.assert_allclose(F_I, F, atol=1e-10)
+    # Grasp 0 pushes towards grasp 1 with 20 N.
+    u = (pos[1] - pos[0]) / np.linalg.norm(pos[1] - pos[0])
+    np.testing.assert_allclose(F[:3] @ u, 20.0)
+
+
+def test_a_request_that_moves_the_object_is_reported():
+    model, rng = random_grasp_map(3, 2)
+    F = np.zeros(12)
+    F[2] = F[8] = 10.0  # both grasps push up: a lift, not a squeeze
+    F_I, rest = internal_force(model.grasp_map(), F)
+    np.testing.assert_allclose(model.grasp_map() @ F_I, 0.0, atol=1e-10)
+    assert np.linalg.norm(rest) > 10.0

@@ -1,2 +1,0 @@
-def test_placeholder():
-    assert 1
