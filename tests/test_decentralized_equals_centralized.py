@@ -8,8 +8,8 @@ import os
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import REPO
 
+from conftest import REPO
 from coord_arm_module.arm_law import PostureGains, arm_torque
 from coord_common.arm_model import ArmModel
 from coord_common.config import ArmSpec, ObjectSpec, PoseSpec, box_inertia, load_robots

@@ -9,8 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pybullet as p
 import pytest
-from conftest import REPO
 
+from conftest import REPO
 from coord_common.arm_model import ArmModel
 from coord_common.config import ObjectSpec, PoseSpec, box_inertia, load_robots
 from coord_common.object_model import (
@@ -22,11 +22,7 @@ from coord_common.object_model import (
     root_velocity_from_world,
     root_world_velocity,
 )
-from coord_common.se3 import matrix_to_quat_xyzw
-
-
-def _arm(scenario, name="left"):
-    return ArmModel(scenario.arms[name], scenario.gravity)
+from coord_common.se3 import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 
 
 def _jacobian_times_v(arm: ArmModel, q, v):
@@ -160,11 +156,12 @@ def test_root_state_estimate_from_tool_frames(rng):
     np.testing.assert_allclose(root_world_velocity(R, v)[1], R @ v[3:])
 
 
-@pytest.mark.parametrize("arm_name", ["left", "right"])
-def test_pinocchio_arm_matches_pybullet(transport, arm_name, rng):
+@pytest.mark.parametrize("arm_name, robot", [("left", "iiwa14"), ("right", "iiwa14"), ("right", "ur5e")])
+def test_pinocchio_arm_matches_pybullet(transport, arm_name, robot, rng):
     """Same URDF, same base placement: mass matrix, bias torques and tool pose agree."""
-    arm = _arm(transport, arm_name)
-    spec = transport.arms[arm_name]
+    robots = load_robots(f"{REPO}/config/robots/robots.yaml")
+    spec = dataclasses.replace(transport.arms[arm_name], robot=robots[robot])
+    arm = ArmModel(spec, transport.gravity)
     c = p.connect(p.DIRECT)
     try:
         base = spec.base.se3()
@@ -183,6 +180,11 @@ def test_pinocchio_arm_matches_pybullet(transport, arm_name, rng):
             if p.getJointInfo(body, j, physicsClientId=c)[2] == p.JOINT_REVOLUTE
         ]
         assert [p.getJointInfo(body, j, physicsClientId=c)[1].decode() for j in joints] == arm.joint_names
+        tool_link = next(
+            j
+            for j in range(p.getNumJoints(body, physicsClientId=c))
+            if p.getJointInfo(body, j, physicsClientId=c)[12].decode() == spec.robot.tool_link
+        )
         for _ in range(5):
             q = pin.randomConfiguration(arm.model)
             v = rng.normal(size=arm.n)
@@ -193,5 +195,10 @@ def test_pinocchio_arm_matches_pybullet(transport, arm_name, rng):
             Nb = np.array(p.calculateInverseDynamics(body, q.tolist(), v.tolist(), [0.0] * arm.n, physicsClientId=c))
             np.testing.assert_allclose(arm.M, Mb, atol=1e-6)
             np.testing.assert_allclose(arm.N, Nb, atol=1e-6)
+            ls = p.getLinkState(body, tool_link, computeForwardKinematics=True, physicsClientId=c)
+            X_bullet = pin.SE3(quat_xyzw_to_matrix(ls[5]), np.array(ls[4])) * spec.robot.tool_offset.se3()
+            X = arm.forward_tool_pose(q)
+            np.testing.assert_allclose(X.translation, X_bullet.translation, atol=1e-6)
+            np.testing.assert_allclose(X.rotation, X_bullet.rotation, atol=1e-6)
     finally:
         p.disconnect(c)
