@@ -5,11 +5,21 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coord_common.config import ObjectSpec, PoseSpec, box_inertia
-from coord_common.distribution import internal_force, null_space_projector, squeeze_request, weighted_pinv
+from coord_common.distribution import (
+    block_diag,
+    capacity_alpha,
+    capacity_weights,
+    internal_force,
+    joint_space_distribution,
+    null_space_projector,
+    squeeze_request,
+    weighted_pinv,
+)
 from coord_common.object_model import ObjectModel
 
 
@@ -102,3 +112,46 @@ def test_a_request_that_moves_the_object_is_reported():
     F_I, rest = internal_force(model.grasp_map(), F)
     np.testing.assert_allclose(model.grasp_map() @ F_I, 0.0, atol=1e-10)
     assert np.linalg.norm(rest) > 10.0
+
+
+def test_capacity_alpha_is_the_largest_admissible_force():
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(6, 7))
+    tau_max = np.array([320.0, 320, 176, 176, 110, 40, 40])
+    tau_m = rng.uniform(-20, 20, 7)
+    alpha = capacity_alpha(J, tau_m, tau_max)
+    for d in range(6):
+        x = np.zeros(6)
+        x[d] = 1.0
+        tau = J.T @ (alpha[d] * x)
+        assert np.all(np.abs(tau) <= tau_max - np.abs(tau_m) + 1e-9)  # admissible, for +x and -x
+        assert np.isclose(np.max(np.abs(tau) / (tau_max - np.abs(tau_m))), 1.0)  # and the largest
+
+
+def test_capacity_weights_give_the_stronger_arm_the_larger_share():
+    strong, weak = np.full(6, 300.0), np.full(6, 100.0)
+    for form in ("inverse", "complement"):
+        P = capacity_weights([strong, weak], form)
+        assert np.all(P[:6] < P[6:])
+    with pytest.raises(ValueError, match="exceed"):
+        capacity_weights([strong, weak], "complement", q=200.0)
+    with pytest.raises(ValueError, match="alpha <= 0"):
+        capacity_weights([strong, np.zeros(6)])
+
+
+def test_joint_space_distribution_realizes_f_and_minimizes_joint_effort():
+    model, rng = random_grasp_map(11, 2)
+    G = model.grasp_map()
+    Jsharp = block_diag([np.linalg.inv(rng.normal(size=(6, 6))) for _ in range(2)])  # 6-joint arms
+    P = rng.uniform(0.5, 5.0, 12)
+    f = rng.normal(size=6) * 10
+    F = joint_space_distribution(G, Jsharp, P, f)
+    np.testing.assert_allclose(G @ F, f, atol=1e-8)
+    # tau_o = J^T F; any other torque reaching the same f costs more in tau^T P tau.
+    Jm = np.linalg.inv(Jsharp)
+    tau = Jm.T @ F
+    A = G @ Jsharp.T
+    N = null_space_projector(A)
+    for _ in range(10):
+        other = tau + N @ rng.normal(size=12)
+        assert other @ (P * other) >= tau @ (P * tau) - 1e-9

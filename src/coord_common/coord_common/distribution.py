@@ -25,9 +25,9 @@ def weighted_pinv(G: np.ndarray, P: np.ndarray) -> np.ndarray:
 
 
 def null_space_projector(G: np.ndarray) -> np.ndarray:
-    """Orthogonal projector onto null(G) (the internal forces): I - G^+ G."""
-    Gp = np.linalg.pinv(G)
-    return np.eye(G.shape[1]) - Gp @ G
+    """Orthogonal projector onto null(G) (the internal forces):
+    I - G^T (G G^T)^-1 G, G of full row rank (memo assumption (3))."""
+    return np.eye(G.shape[1]) - G.T @ np.linalg.solve(G @ G.T, G)
 
 
 def internal_force(G: np.ndarray, F_request: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -69,3 +69,48 @@ def block_diag(blocks: list[np.ndarray]) -> np.ndarray:
         r += b.shape[0]
         c += b.shape[1]
     return out
+
+
+def capacity_alpha(J: np.ndarray, tau_m: np.ndarray, tau_max: np.ndarray) -> np.ndarray:
+    """alpha of (32), corrected (READING-NOTES 6), for the 6 wrench directions
+    of one grasp: the largest beta with |beta (J^T xhat)_j| <= tau_max,j - |tau_m,j|
+    for every joint j, xhat the unit force or moment along world x, y, z.
+    `tau_m` is the torque that moves the arm itself; zero where it already
+    exceeds the limit."""
+    left = np.maximum(np.asarray(tau_max) - np.abs(tau_m), 0.0)
+    alpha = np.empty(6)
+    for d in range(6):
+        col = np.abs(J[d, :])  # (J^T xhat)_j = J[d, j]
+        with np.errstate(divide="ignore"):
+            ratios = np.where(col > 1e-12, left / np.where(col > 1e-12, col, 1.0), np.inf)
+        alpha[d] = ratios.min()
+    return alpha
+
+
+def capacity_weights(alphas: list[np.ndarray], form: str = "inverse", q: float | None = None) -> np.ndarray:
+    """Diagonal of P from each grasp's capacities (33): 1/alpha, or the
+    complement q - alpha of remark (2) with q above every alpha."""
+    a = np.concatenate(alphas)
+    if np.any(a <= 0.0):
+        raise ValueError("an arm has no torque left in some direction: alpha <= 0")
+    if form == "inverse":
+        return 1.0 / a
+    if form == "complement":
+        q = float(q if q is not None else 1.1 * a.max())
+        if q <= a.max():
+            raise ValueError(f"q = {q} must exceed every alpha (max {a.max():.3g})")
+        return q - a
+    raise ValueError(f"unknown weight form {form!r}: use 'inverse' or 'complement'")
+
+
+def joint_space_distribution(G: np.ndarray, Jsharp_m: np.ndarray, P_joint: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Distribute f in joint-torque space (34)-(35), and return the contact wrenches.
+
+    Joint torques tau_o reach the object as f = G J_m^-T tau_o, so with
+    A := G J_m^-T the distributor of (34) is J_moP^+ = P^-1 A^T (A P^-1 A^T)^-1 =
+    weighted_pinv(A, P); tau_o = J_moP^+ f (35) minimizes tau_o^T P tau_o. The
+    arm modules take wrenches, so F_s = J_m^-T tau_o is returned (J_m^-T the
+    transposed generalized inverse of the stacked arm Jacobians)."""
+    A = G @ Jsharp_m.T
+    tau_o = weighted_pinv(A, P_joint) @ f
+    return Jsharp_m.T @ tau_o

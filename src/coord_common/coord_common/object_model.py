@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from coord_common.config import ObjectSpec
+from coord_common.se3 import cross3
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -143,7 +144,7 @@ def root_acceleration_from_world(
     d/dt w_b = R^T wdot."""
     w_b = v[3:6]
     v_b = v[:3]
-    return np.concatenate([R.T @ a_world - np.cross(w_b, v_b), R.T @ alpha_world])
+    return np.concatenate([R.T @ a_world - cross3(w_b, v_b), R.T @ alpha_world])
 
 
 def estimate_root_state(
@@ -154,19 +155,16 @@ def estimate_root_state(
     Each grasp gives X_o = X_tool X_grasp^-1; positions are averaged, rotations
     averaged in the tangent space of the first. Each tool twist (world axes,
     at the tool origin) is moved to the object origin and averaged."""
+    k = len(tool_poses)
     X = [tp * gp.inverse() for tp, gp in zip(tool_poses, grasp_placements)]
-    p = np.mean([x.translation for x in X], axis=0)
-    R0 = X[0].rotation
-    if len(X) > 1:
-        dw = np.mean([pin.log3(R0.T @ x.rotation) for x in X], axis=0)
-        R = R0 @ pin.exp3(dw)
-    else:
-        R = R0
-    vs, ws = [], []
+    p = sum(x.translation for x in X) / k
+    R = X[0].rotation
+    if k > 1:
+        R = R @ pin.exp3(sum(pin.log3(R.T @ x.rotation) for x in X[1:]) / k)
+    v_world = np.zeros(3)
+    w_world = np.zeros(3)
     for tp, tw in zip(tool_poses, tool_twists):
         w = tw[3:]
-        vs.append(tw[:3] + np.cross(w, p - tp.translation))
-        ws.append(w)
-    v_world = np.mean(vs, axis=0)
-    w_world = np.mean(ws, axis=0)
-    return root_configuration(p, R), root_velocity_from_world(R, v_world, w_world)
+        v_world += tw[:3] + cross3(w, p - tp.translation)
+        w_world += w
+    return root_configuration(p, R), root_velocity_from_world(R, v_world / k, w_world / k)

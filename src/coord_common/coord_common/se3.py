@@ -16,6 +16,13 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors; np.cross costs ~15 us per call, this ~1 us."""
+    a0, a1, a2 = a[0], a[1], a[2]
+    b0, b1, b2 = b[0], b[1], b[2]
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def rotation_log(R: np.ndarray) -> np.ndarray:
     """log map SO(3) -> R^3 (rotation vector)."""
     return np.asarray(pin.log3(np.asarray(R, dtype=float)))
@@ -58,11 +65,11 @@ def orientation_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
 def shift_twist(twist: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Twist [v; w] at point A (world axes) to point B = A + r: v_B = v_A + w x r."""
     v, w = twist[:3], twist[3:]
-    return np.concatenate([v + skew(w) @ r, w])
+    return np.concatenate([v + cross3(w, r), w])
 
 
 def shift_wrench(wrench: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Wrench [f; m] acting at point A (world axes), taken about point B, with
     r = A - B: m_B = m_A + r x f."""
     f, m = wrench[:3], wrench[3:]
-    return np.concatenate([f, m + skew(r) @ f])
+    return np.concatenate([f, m + cross3(r, f)])

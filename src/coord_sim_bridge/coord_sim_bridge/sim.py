@@ -18,7 +18,7 @@ import pinocchio as pin
 import pybullet as p
 
 from coord_common.config import Scenario
-from coord_common.se3 import make_pose, matrix_to_quat_xyzw, quat_xyzw_to_matrix
+from coord_common.se3 import cross3, make_pose, matrix_to_quat_xyzw, quat_xyzw_to_matrix
 
 
 def _pose(pos, orn) -> pin.SE3:
@@ -136,7 +136,7 @@ class PyBulletCell:
         X_com = _pose(pos, orn)  # PyBullet reports the inertial (CoM) frame
         X = X_com * self._obj_inertial.inverse()
         w = np.asarray(ang)
-        v = np.asarray(lin) + np.cross(w, X.translation - X_com.translation)
+        v = np.asarray(lin) + cross3(w, X.translation - X_com.translation)
         return X, np.concatenate([v, w])
 
     def _link_com_pose(self, body: int, link: int) -> pin.SE3:
