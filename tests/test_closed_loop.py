@@ -10,7 +10,8 @@ import pytest
 
 from conftest import scenario_path
 from coord_common.config import load_scenario
-from coord_sim_bridge.direct_run import run, squeeze_magnitude
+from coord_sim_bridge.direct_run import run
+from coord_sim_bridge.report import squeeze_magnitude
 
 HOLD = "trajectory.waypoints=[{time: 0.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]}]"
 

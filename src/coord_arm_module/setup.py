@@ -15,6 +15,8 @@ setup(
     description="Per-arm module of Hsu's decentralized law (44), and independent resolved-acceleration mode (46).",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "arm_module = coord_arm_module.arm_node:main",
+        ],
     },
 )

@@ -15,6 +15,8 @@ setup(
     description="Coordinator of Hsu's decentralized multi-arm law (40)-(43).",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "coordinator = coord_coordinator.coordinator_node:main",
+        ],
     },
 )

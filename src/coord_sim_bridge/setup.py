@@ -15,6 +15,11 @@ setup(
     description="PyBullet stand-in for the hardware of a multi-arm cell, and a ROS-free closed-loop runner.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": ["direct_run = coord_sim_bridge.direct_run:main"],
+        "console_scripts": [
+            "direct_run = coord_sim_bridge.direct_run:main",
+            "sim_bridge = coord_sim_bridge.bridge_node:main",
+            "recorder = coord_sim_bridge.recorder_node:main",
+            "graph = coord_sim_bridge.graph:main",
+        ],
     },
 )

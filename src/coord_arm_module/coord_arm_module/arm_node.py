@@ -1,0 +1,176 @@
+"""arm_module: one arm's half of the decentralized law (44), as a ROS 2 node.
+
+Run one per arm, in the arm's namespace (parameter `arm` names it in the
+scenario). On each /<arm>/joint_states it publishes /<arm>/contact_odom, then
+the effort command from the coordinator's /<arm>/psi and /<arm>/f_s.
+Parameters: docs/interfaces.md.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from coord_arm_module.arm_module import ArmModuleCore, InputError, StepResult
+from coord_common.cell import initial_joint_positions
+from coord_common.ros_io import (
+    CONTROL_QOS,
+    Throttle,
+    declare_scenario,
+    declare_validated,
+    msg_to_vec6,
+    odom_fill,
+    stamp_ns,
+    topic,
+)
+
+
+class ArmModuleNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("arm_module", **kwargs)
+        scn = declare_scenario(self)
+        self.arm = declare_validated(
+            self,
+            "arm",
+            "",
+            "this arm's name in the scenario",
+            lambda v: None if v in scn.arms else f"must be one of {', '.join(scn.arms)}",
+        )
+        timing = declare_validated(
+            self,
+            "timing",
+            "lockstep",
+            "lockstep | realtime",
+            lambda v: None if v in ("lockstep", "realtime") else "lockstep or realtime",
+        )
+        stale = declare_validated(
+            self,
+            "stale_after_s",
+            0.05,
+            "realtime: coordinator output older than this is stale",
+            lambda v: None if v > 0 else "must be > 0",
+        )
+        self.timeout = declare_validated(
+            self,
+            "command_timeout_s",
+            0.2,
+            "lockstep: wall time to wait for the coordinator's output",
+            lambda v: None if v > 0 else "must be > 0",
+        )
+        self.settle = declare_validated(self, "start_settle_s", 0.2, "wall time to let discovery settle")
+        q_rest = initial_joint_positions(scn, self.arm)
+        self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
+        a = self.arm
+        self._log = Throttle(1.0)
+        self.contact_pub = self.create_publisher(Odometry, topic(a, "contact_odom"), CONTROL_QOS)
+        self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
+        self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS)
+        self.psi_sub = self.create_subscription(AccelStamped, topic(a, "psi"), self._on_psi, CONTROL_QOS)
+        self.fs_sub = self.create_subscription(WrenchStamped, topic(a, "f_s"), self._on_fs, CONTROL_QOS)
+        self._psi: dict[int, np.ndarray] = {}
+        self._fs: dict[int, np.ndarray] = {}
+        self._odom = Odometry()
+        self._cmd = Float64MultiArray()
+        self._pending_since = None
+        self._ready_since = None
+        self._last_mode = None
+        self.create_timer(0.01, self._poll)
+
+    # ------------------------------------------------------------------ start and timeouts
+    def _poll(self) -> None:
+        now = time.monotonic()
+        if self.cmd_pub is None:
+            ok = (
+                self.psi_sub.get_publisher_count() >= 1
+                and self.fs_sub.get_publisher_count() >= 1
+                and self.contact_pub.get_subscription_count() >= 1
+            )
+            if not ok:
+                self._ready_since = None
+            elif self._ready_since is None:
+                self._ready_since = now
+            elif now - self._ready_since >= self.settle:
+                self.cmd_pub = self.create_publisher(
+                    Float64MultiArray, topic(self.arm, "effort_controller/commands"), CONTROL_QOS
+                )
+                self.get_logger().info("coordinator present: commanding")
+            return
+        if self.core.pending is not None and self._pending_since and now - self._pending_since > self.timeout:
+            self._send(self.core.on_timeout())
+
+    # ------------------------------------------------------------------ inputs
+    def _reject(self, what: str, exc: Exception) -> None:
+        n = self._log(what)
+        if n:
+            self.get_logger().error(f"rejected {what} ({exc}); the last safe command stays in force [{n}x]")
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        try:
+            q, v = self.core.parse_joint_state(msg.name, msg.position, msg.velocity)
+            ns = stamp_ns(msg.header.stamp)
+            res = self.core.on_joint_state(ns, q, v)
+        except InputError as exc:
+            self._reject("joint_states", exc)
+            return
+        X, tw = self.core.contact_state()
+        odom_fill(self._odom, ns, f"{self.arm}/tool", X, tw)
+        self.contact_pub.publish(self._odom)
+        if res is None:
+            self._pending_since = time.monotonic()
+        self._send(res)
+
+    def _on_psi(self, msg: AccelStamped) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        self._psi[ns] = msg_to_vec6(msg.accel.linear, msg.accel.angular)
+        self._try_command(ns)
+
+    def _on_fs(self, msg: WrenchStamped) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        self._fs[ns] = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
+        self._try_command(ns)
+
+    def _try_command(self, ns: int) -> None:
+        if ns not in self._psi or ns not in self._fs:
+            if len(self._psi) + len(self._fs) > 16:  # halves that never paired up
+                self._psi = {k: x for k, x in self._psi.items() if k >= ns}
+                self._fs = {k: x for k, x in self._fs.items() if k >= ns}
+            return
+        psi, fs = self._psi.pop(ns), self._fs.pop(ns)
+        try:
+            res = self.core.on_command(ns, psi, fs)
+        except InputError as exc:
+            self._reject("coordinator command", exc)
+            return
+        self._send(res)
+
+    # ------------------------------------------------------------------ output
+    def _send(self, res: StepResult | None) -> None:
+        if res is None or self.cmd_pub is None:
+            return
+        self._pending_since = None
+        if res.mode != self._last_mode:
+            text = f"mode {res.mode}" + (f": {res.reason}" if res.reason else "")
+            if res.mode == "hold":
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().info(text)
+            self._last_mode = res.mode
+        self._cmd.data = res.tau.tolist()
+        self.cmd_pub.publish(self._cmd)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from coord_common.node_main import spin_node
+
+    return spin_node(ArmModuleNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,167 @@
+"""The thin ROS layer shared by every node: topic names, QoS, stamps,
+message <-> numpy conversions, input checks, and scenario parameters.
+
+Topics (per arm namespace /<arm>; REP 103 frames, SI units):
+  /<arm>/joint_states                sensor_msgs/JointState       bridge -> arm module
+  /<arm>/effort_controller/commands  std_msgs/Float64MultiArray   arm module -> bridge
+  /<arm>/contact_odom                nav_msgs/Odometry            arm module -> coordinator
+  /<arm>/psi                         geometry_msgs/AccelStamped   coordinator -> arm module
+  /<arm>/f_s                         geometry_msgs/WrenchStamped  coordinator -> arm module
+  /<arm>/grasp                       std_srvs/SetBool             bridge service
+  /<arm>/grasp_wrench_truth          geometry_msgs/WrenchStamped  bridge, evaluation only
+  /object/odom_truth                 nav_msgs/Odometry            bridge, evaluation only
+  /object/odom                       nav_msgs/Odometry            optional external estimate
+  /coordinator/error                 geometry_msgs/TwistStamped   coordinator diagnostics
+  /coordinator/internal_force        std_msgs/Float64MultiArray   F_Ic commanded (6k)
+  /sim/diagnostics                   diagnostic_msgs/DiagnosticArray  bridge counters
+  /clock                             rosgraph_msgs/Clock          bridge
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pinocchio as pin
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from coord_common.config import ConfigError, Scenario, load_scenario
+
+WORLD_FRAME = "world"
+
+# Reliable and shallow: lockstep must not lose a message, and old ones are useless.
+CONTROL_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def topic(arm: str, name: str) -> str:
+    return f"/{arm}/{name}"
+
+
+# ---------------------------------------------------------------- stamps
+def stamp_ns(msg_stamp) -> int:
+    return msg_stamp.sec * 1_000_000_000 + msg_stamp.nanosec
+
+
+def set_stamp(msg_stamp, ns: int) -> None:
+    msg_stamp.sec, msg_stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+# ---------------------------------------------------------------- conversions
+def pose_to_msg(X: pin.SE3, pose_msg) -> None:
+    t = X.translation
+    q = pin.Quaternion(X.rotation)
+    pose_msg.position.x, pose_msg.position.y, pose_msg.position.z = float(t[0]), float(t[1]), float(t[2])
+    o = pose_msg.orientation
+    o.x, o.y, o.z, o.w = float(q.x), float(q.y), float(q.z), float(q.w)
+
+
+def msg_to_pose(pose_msg) -> pin.SE3:
+    p, o = pose_msg.position, pose_msg.orientation
+    q = pin.Quaternion(o.w, o.x, o.y, o.z)
+    n = q.norm()
+    if not (math.isfinite(n) and abs(n - 1.0) < 1e-3):
+        raise ValueError(f"orientation quaternion has norm {n:.6g}, expected 1")
+    q.normalize()
+    return pin.SE3(q.toRotationMatrix(), np.array([p.x, p.y, p.z]))
+
+
+def vec6_to_msg(v: np.ndarray, lin_msg, ang_msg) -> None:
+    lin_msg.x, lin_msg.y, lin_msg.z = float(v[0]), float(v[1]), float(v[2])
+    ang_msg.x, ang_msg.y, ang_msg.z = float(v[3]), float(v[4]), float(v[5])
+
+
+def msg_to_vec6(lin_msg, ang_msg) -> np.ndarray:
+    return np.array([lin_msg.x, lin_msg.y, lin_msg.z, ang_msg.x, ang_msg.y, ang_msg.z])
+
+
+def odom_fill(msg, ns: int, child: str, X: pin.SE3, twist: np.ndarray) -> None:
+    """nav_msgs/Odometry: pose of `child` in world, twist at its origin. We use
+    world-aligned axes for the twist (stated in docs/interfaces.md) since that
+    is what the control law consumes."""
+    set_stamp(msg.header.stamp, ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = child
+    pose_to_msg(X, msg.pose.pose)
+    vec6_to_msg(twist, msg.twist.twist.linear, msg.twist.twist.angular)
+
+
+def require_finite(values: np.ndarray, what: str) -> np.ndarray:
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{what} has non-finite values")
+    return values
+
+
+# ---------------------------------------------------------------- parameters
+def declare_scenario(node) -> Scenario:
+    """Declare and read `scenario_file` and `overrides`; load and validate the
+    scenario. A bad file raises SystemExit after an error that names the key."""
+    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+
+    node.declare_parameter(
+        "scenario_file",
+        "",
+        ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING, description="Path of the scenario YAML (config/scenarios/*.yaml)"
+        ),
+    )
+    node.declare_parameter(
+        "overrides",
+        [""],
+        ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING_ARRAY, description="key=value overrides of scenario values"
+        ),
+    )
+    path = node.get_parameter("scenario_file").value
+    overrides = [o for o in node.get_parameter("overrides").value if o]
+    if not path:
+        node.get_logger().fatal("parameter scenario_file: missing (give --ros-args --params-file FILE)")
+        raise SystemExit(2)
+    try:
+        return load_scenario(path, overrides)
+    except ConfigError as exc:
+        node.get_logger().fatal(f"bad scenario {path}: {exc}")
+        raise SystemExit(2) from exc
+
+
+def declare_validated(node, name: str, default, description: str, check=None):
+    """Declare a parameter and validate it; SystemExit naming it when invalid."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    node.declare_parameter(name, default, ParameterDescriptor(description=description))
+    value = node.get_parameter(name).value
+    if check is not None:
+        problem = check(value)
+        if problem:
+            node.get_logger().fatal(f"parameter {name}: {problem} (got {value!r})")
+            raise SystemExit(2)
+    return value
+
+
+class Throttle:
+    """Allows one log line per `period_s` per key, counting what it swallowed."""
+
+    def __init__(self, period_s: float = 1.0):
+        self.period = period_s
+        self.last: dict[str, float] = {}
+        self.count: dict[str, int] = {}
+
+    def __call__(self, key: str) -> int | None:
+        now = time.monotonic()
+        self.count[key] = self.count.get(key, 0) + 1
+        if now - self.last.get(key, -1e9) >= self.period:
+            self.last[key] = now
+            n, self.count[key] = self.count[key], 0
+            return n
+        return None

@@ -1,0 +1,66 @@
+"""The coordinator's per-step logic, without middleware.
+
+It collects each arm's contact odometry for a stamp; once every grasping arm
+has reported, it estimates the object state (or takes an external one) and
+computes psi_i and F_s,i for that stamp.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from coord_common.config import Scenario
+from coord_common.object_model import estimate_root_state, root_configuration, root_velocity_from_world
+from coord_coordinator.coordinator_law import CoordinatorOutput, coordinator_from_scenario
+
+
+class CoordinatorCore:
+    def __init__(self, scenario: Scenario, state_source: str = "contact_odom"):
+        if state_source not in ("contact_odom", "object_odom"):
+            raise ValueError(f"state_source must be contact_odom or object_odom, got {state_source!r}")
+        self.scenario = scenario
+        self.arms = scenario.arm_names
+        self.law = coordinator_from_scenario(scenario, self.arms)
+        self.placements = self.law.model.grasp_placements()
+        self.state_source = state_source
+        self._contacts: dict[int, dict[str, tuple[pin.SE3, np.ndarray]]] = {}
+        self._object: dict[int, tuple[pin.SE3, np.ndarray]] = {}
+        self.last_stamp: int | None = None
+
+    def _ready(self, ns: int) -> bool:
+        got = self._contacts.get(ns, {})
+        if self.state_source == "object_odom":
+            return ns in self._object and len(got) == len(self.arms)
+        return len(got) == len(self.arms)
+
+    def on_contact(self, arm: str, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
+        if arm not in self.arms:
+            raise ValueError(f"unknown arm {arm!r}")
+        if self.last_stamp is not None and ns <= self.last_stamp:
+            raise ValueError(f"{arm}: contact odometry stamped {ns} ns is not newer than the last step computed")
+        self._contacts.setdefault(ns, {})[arm] = (X, twist)
+        return self._maybe_compute(ns)
+
+    def on_object_odom(self, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
+        self._object[ns] = (X, twist)
+        return self._maybe_compute(ns)
+
+    def _maybe_compute(self, ns: int) -> CoordinatorOutput | None:
+        if not self._ready(ns):
+            return None
+        contacts = self._contacts.pop(ns)
+        for old in [k for k in self._contacts if k < ns]:
+            del self._contacts[old]  # a step that never completed
+        if self.state_source == "object_odom":
+            X, tw = self._object.pop(ns)
+            for old in [k for k in self._object if k < ns]:
+                del self._object[old]
+            q, v = root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
+        else:
+            q, v = estimate_root_state(
+                [contacts[a][0] for a in self.arms], [contacts[a][1] for a in self.arms], self.placements
+            )
+        self.last_stamp = ns
+        t = ns * 1e-9  # scenario time is sim time: the bridge's clock starts at 0
+        return self.law.compute(t, q, v)

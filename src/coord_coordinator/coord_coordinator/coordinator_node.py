@@ -1,0 +1,118 @@
+"""coordinator: the object-level half of the decentralized law (40)-(43).
+
+Subscribes each arm's /<arm>/contact_odom (or /object/odom when
+state_source = object_odom); publishes /<arm>/psi and /<arm>/f_s with the
+stamp of the state they were computed from, plus diagnostics.
+Parameters: docs/interfaces.md.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray
+
+from coord_common.ros_io import (
+    CONTROL_QOS,
+    WORLD_FRAME,
+    Throttle,
+    declare_scenario,
+    declare_validated,
+    msg_to_pose,
+    msg_to_vec6,
+    set_stamp,
+    stamp_ns,
+    topic,
+    vec6_to_msg,
+)
+from coord_coordinator.coordinator import CoordinatorCore
+
+
+class CoordinatorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("coordinator", **kwargs)
+        scn = declare_scenario(self)
+        source = declare_validated(
+            self,
+            "state_source",
+            "contact_odom",
+            "object state from contact_odom (arms' kinematics) or object_odom (/object/odom)",
+            lambda v: None if v in ("contact_odom", "object_odom") else "contact_odom or object_odom",
+        )
+        self.core = CoordinatorCore(scn, source)
+        self.names = self.core.arms
+        self._log = Throttle(1.0)
+        self.psi_pub, self.fs_pub = {}, {}
+        for a in self.names:
+            self.psi_pub[a] = self.create_publisher(AccelStamped, topic(a, "psi"), CONTROL_QOS)
+            self.fs_pub[a] = self.create_publisher(WrenchStamped, topic(a, "f_s"), CONTROL_QOS)
+            self.create_subscription(
+                Odometry, topic(a, "contact_odom"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS
+            )
+        if source == "object_odom":
+            self.create_subscription(Odometry, "/object/odom", self._on_object, CONTROL_QOS)
+        self.err_pub = self.create_publisher(TwistStamped, "/coordinator/error", CONTROL_QOS)
+        self.fi_pub = self.create_publisher(Float64MultiArray, "/coordinator/internal_force", CONTROL_QOS)
+        self._psi, self._fs, self._err, self._fi = AccelStamped(), WrenchStamped(), TwistStamped(), Float64MultiArray()
+        for m in (self._psi, self._fs, self._err):
+            m.header.frame_id = WORLD_FRAME
+        self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
+
+    def _parse(self, what: str, msg: Odometry):
+        try:
+            X = msg_to_pose(msg.pose.pose)
+            tw = msg_to_vec6(msg.twist.twist.linear, msg.twist.twist.angular)
+            if not (np.all(np.isfinite(X.translation)) and np.all(np.isfinite(tw))):
+                raise ValueError("non-finite pose or twist")
+            return stamp_ns(msg.header.stamp), X, tw
+        except ValueError as exc:
+            n = self._log(what)
+            if n:
+                self.get_logger().error(f"rejected {what} ({exc}) [{n}x]")
+            return None
+
+    def _on_contact(self, arm: str, msg: Odometry) -> None:
+        parsed = self._parse(f"/{arm}/contact_odom", msg)
+        if parsed is None:
+            return
+        try:
+            out = self.core.on_contact(arm, *parsed)
+        except ValueError as exc:
+            if self._log(f"order_{arm}"):
+                self.get_logger().error(f"rejected /{arm}/contact_odom ({exc})")
+            return
+        self._publish(parsed[0], out)
+
+    def _on_object(self, msg: Odometry) -> None:
+        parsed = self._parse("/object/odom", msg)
+        if parsed is not None:
+            self._publish(parsed[0], self.core.on_object_odom(*parsed))
+
+    def _publish(self, ns: int, out) -> None:
+        if out is None:
+            return
+        for m in (self._psi, self._fs, self._err):
+            set_stamp(m.header.stamp, ns)
+        for i, a in enumerate(self.names):
+            vec6_to_msg(out.psi[6 * i : 6 * i + 6], self._psi.accel.linear, self._psi.accel.angular)
+            vec6_to_msg(out.f_s[6 * i : 6 * i + 6], self._fs.wrench.force, self._fs.wrench.torque)
+            self.psi_pub[a].publish(self._psi)
+            self.fs_pub[a].publish(self._fs)
+        vec6_to_msg(out.error, self._err.twist.linear, self._err.twist.angular)
+        self.err_pub.publish(self._err)
+        self._fi.data = out.f_internal.tolist()
+        self.fi_pub.publish(self._fi)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from coord_common.node_main import spin_node
+
+    return spin_node(CoordinatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""Evaluation of a run against the simulator's own state: time series,
+report.json, timeseries.csv and tracking.png (ROS-free; shared by the direct
+runner and the ROS 2 recorder)."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coord_common.config import Scenario
+
+
+@dataclass
+class RunLog:
+    """One row per evaluated step. Measured wrenches are aligned with the
+    command that produced them (see docs/timing.md)."""
+
+    t: list = field(default_factory=list)
+    pos_err: list = field(default_factory=list)  # truth - desired, world (3)
+    rot_err: list = field(default_factory=list)  # log(R R_d^T), truth (3)
+    wrench_meas: list = field(default_factory=list)  # 6k, on the object, at the grasp origins
+    wrench_cmd: list = field(default_factory=list)  # 6k, F_s
+    internal_meas: list = field(default_factory=list)  # 6k, Euclidean projection onto null(G)
+    internal_cmd: list = field(default_factory=list)  # 6k, F_Ic
+
+    def append(self, t, pos_err, rot_err, wrench_meas, wrench_cmd, internal_meas, internal_cmd) -> None:
+        self.t.append(t)
+        self.pos_err.append(pos_err)
+        self.rot_err.append(rot_err)
+        self.wrench_meas.append(wrench_meas)
+        self.wrench_cmd.append(wrench_cmd)
+        self.internal_meas.append(internal_meas)
+        self.internal_cmd.append(internal_cmd)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+def squeeze_magnitude(F_I: np.ndarray, k: int) -> np.ndarray:
+    """Per-sample size of an internal force: half the sum of the contact force
+    norms (for two grasps, the squeeze in N)."""
+    return 0.5 * sum(np.linalg.norm(F_I[:, 6 * i : 6 * i + 3], axis=1) for i in range(k))
+
+
+def summarize(
+    scenario: Scenario,
+    log: RunLog,
+    runner: str,
+    wall_time_s: float,
+    saturated_steps: int,
+    missed_steps: int,
+    cycle_us: dict,
+    extra: dict | None = None,
+) -> dict:
+    A = log.arrays()
+    k = len(scenario.arms)
+    n = len(A["t"])
+    if n == 0:
+        raise RuntimeError("no samples were recorded")
+    ep = np.linalg.norm(A["pos_err"], axis=1)
+    er = np.linalg.norm(A["rot_err"], axis=1)
+    err_int = A["internal_meas"] - A["internal_cmd"]
+    sim_time = float(A["t"][-1])
+    report = {
+        "scenario": scenario.name,
+        "runner": runner,
+        "n_arms": k,
+        "dt_s": scenario.dt,
+        "sim_time_s": sim_time,
+        "wall_time_s": wall_time_s,
+        "real_time_factor": sim_time / wall_time_s if wall_time_s > 0 else 0.0,
+        "rms_position_error_m": float(np.sqrt(np.mean(ep**2))),
+        "max_position_error_m": float(ep.max()),
+        "rms_orientation_error_rad": float(np.sqrt(np.mean(er**2))),
+        "max_orientation_error_rad": float(er.max()),
+        "internal_force_commanded_N": float(np.mean(squeeze_magnitude(A["internal_cmd"], k))),
+        "internal_force_measured_N": float(np.mean(squeeze_magnitude(A["internal_meas"], k))),
+        "internal_force_measured_rms_error_N": float(np.sqrt(np.mean(np.sum(err_int**2, axis=1)))),
+        "torque_saturation_fraction": float(saturated_steps / max(1, n * k)),
+        "missed_steps": int(missed_steps),
+        "cycle_time_us": cycle_us,
+        "object_mass_scale": scenario.controller.object_mass_scale,
+        "samples": n,
+    }
+    report.update(extra or {})
+    return report
+
+
+def write_outputs(out_dir: str, log: RunLog, report: dict, scenario: Scenario) -> None:
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "report.json"), "w") as f:
+        json.dump(report, f, indent=2)
+    A = log.arrays()
+    names = scenario.arm_names
+    cols = ["t", "ex", "ey", "ez", "erx", "ery", "erz"]
+    for a in names:
+        cols += [f"{a}_{s}_{c}" for s in ("meas", "cmd") for c in ("fx", "fy", "fz", "mx", "my", "mz")]
+    cols += ["squeeze_meas", "squeeze_cmd"]
+    k = len(names)
+    rows = [A["t"][:, None], A["pos_err"], A["rot_err"]]
+    for i in range(k):
+        rows += [A["wrench_meas"][:, 6 * i : 6 * i + 6], A["wrench_cmd"][:, 6 * i : 6 * i + 6]]
+    rows += [squeeze_magnitude(A["internal_meas"], k)[:, None], squeeze_magnitude(A["internal_cmd"], k)[:, None]]
+    np.savetxt(
+        os.path.join(out_dir, "timeseries.csv"), np.hstack(rows), delimiter=",", header=",".join(cols), comments=""
+    )
+    plot_tracking(os.path.join(out_dir, "tracking.png"), A, scenario, report)
+
+
+def plot_tracking(path: str, A: dict, scenario: Scenario, report: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = scenario.arm_names
+    k = len(names)
+    fig, ax = plt.subplots(2 + k, 1, figsize=(10, 3.0 * (2 + k)), sharex=True)
+    t = A["t"]
+    for j, c in enumerate("xyz"):
+        ax[0].plot(t, A["pos_err"][:, j] * 1e3, label=f"e_{c}")
+    ax[0].set_ylabel("position error [mm]")
+    ax[0].set_title(
+        f"{scenario.name} ({report['runner']}): RMS {report['rms_position_error_m'] * 1e3:.4f} mm, "
+        f"{report['rms_orientation_error_rad'] * 1e3:.4f} mrad; vs PyBullet truth"
+    )
+    for j, c in enumerate("xyz"):
+        ax[1].plot(t, A["rot_err"][:, j] * 1e3, label=f"e_r{c}")
+    ax[1].set_ylabel("orientation error [mrad]")
+    for i, a in enumerate(names):
+        for j, c in enumerate("xyz"):
+            line = ax[2 + i].plot(t, A["wrench_meas"][:, 6 * i + j], label=f"f_{c} measured")[0]
+            ax[2 + i].plot(t, A["wrench_cmd"][:, 6 * i + j], "--", color=line.get_color(), label=f"f_{c} commanded")
+        ax[2 + i].set_ylabel(f"{a} grasp force [N]")
+    for x in ax:
+        x.grid(True, alpha=0.3)
+        x.legend(loc="upper right", fontsize=7, ncol=3)
+    ax[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
