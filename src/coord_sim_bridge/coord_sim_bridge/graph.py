@@ -39,8 +39,12 @@ def node_parameters(scenario_file: str, overrides: list[str], out_dir: str, timi
 
 def write_params(path: str, params: dict) -> None:
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    class NoAliases(yaml.SafeDumper):  # rcl's params parser refuses YAML aliases
+        def ignore_aliases(self, data):
+            return True
+
     with open(path, "w") as f:
-        yaml.safe_dump(params, f, sort_keys=False)
+        yaml.dump(params, f, Dumper=NoAliases, sort_keys=False)
 
 
 def run_in_process(scenario_file: str, overrides: list[str], out_dir: str, timing: str = "lockstep",

@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# Start a scenario's node graph, one process per node, and stop it cleanly.
+#   scripts/launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--no-record]
+# Uses `ros2 run` where the ros2 CLI exists, else the same installed executables
+# (install/lib/<pkg>/<exe>). With the recorder (default) it returns when the
+# report is written; without, when the bridge finishes. Node logs: DIR/logs/.
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
+coord_bootstrap
+cd "$COORD_ROOT"
+
+scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
+shift
+[ -f "$scenario" ] || scenario="config/scenarios/${scenario%.yaml}.yaml"
+out="" timing="lockstep" record=1 sets=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --out) out="$2"; shift 2 ;;
+    --set) sets+=(--set "$2"); shift 2 ;;
+    --timing) timing="$2"; shift 2 ;;
+    --no-record) record=0; shift ;;
+    *) echo "launch_graph.sh: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+name="$(python -c 'import sys, yaml; print(yaml.safe_load(open(sys.argv[1]))["name"])' "$scenario")"
+out="${out:-out/$name}"
+mkdir -p "$out/logs"
+params="$(python -m coord_sim_bridge.graph params "$scenario" --out "$out" --timing "$timing" "${sets[@]}")"
+read -r -a arms <<<"$(python -m coord_sim_bridge.graph arms "$scenario" "${sets[@]}")"
+
+pids=()
+run_node() {  # run_node LOGNAME PKG EXE [ros args...]
+  local log="$out/logs/$1.log" pkg="$2" exe="$3"; shift 3
+  if command -v ros2 >/dev/null 2>&1; then
+    ros2 run "$pkg" "$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
+  else
+    "$COORD_ROOT/install/lib/$pkg/$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
+  fi
+  pids+=($!)
+}
+
+stop_all() {
+  local p
+  for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
+  for _ in $(seq 50); do
+    local alive=0
+    for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && return 0
+    sleep 0.1
+  done
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+}
+trap stop_all EXIT
+trap 'exit 130' INT TERM
+
+[ "$record" = 1 ] && run_node recorder coord_sim_bridge recorder
+run_node coordinator coord_coordinator coordinator
+for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__ns:=/$a"; done
+run_node sim_bridge coord_sim_bridge sim_bridge
+bridge_pid="${pids[-1]}"
+echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); logs in $out/logs" >&2
+
+# Progress: the bridge logs every tenth of the run.
+tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
+wait_pid="$bridge_pid"
+[ "$record" = 1 ] && wait_pid="${pids[0]}"
+status=0
+wait "$wait_pid" || status=$?
+if [ "$status" != 0 ]; then
+  echo "[launch] a node failed (exit $status); its log:" >&2
+  [ "$record" = 1 ] && tail -n 20 "$out/logs/recorder.log" >&2 || tail -n 20 "$out/logs/sim_bridge.log" >&2
+fi
+exit "$status"
