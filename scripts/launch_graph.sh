@@ -25,7 +25,9 @@ done
 name="$(python -c 'import sys, yaml; print(yaml.safe_load(open(sys.argv[1]))["name"])' "$scenario")"
 out="${out:-out/$name}"
 mkdir -p "$out/logs"
-params="$(python -m coord_sim_bridge.graph params "$scenario" --out "$out" --timing "$timing" "${sets[@]}")"
+norec=()
+[ "$record" = 1 ] || norec=(--no-record)
+params="$(python -m coord_sim_bridge.graph params "$scenario" --out "$out" --timing "$timing" "${norec[@]}" "${sets[@]}")"
 read -r -a arms <<<"$(python -m coord_sim_bridge.graph arms "$scenario" "${sets[@]}")"
 
 pids=()

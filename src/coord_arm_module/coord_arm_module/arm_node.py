@@ -69,6 +69,7 @@ class ArmModuleNode(Node):
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm
         self._log = Throttle(1.0)
+        self.rejected = 0
         self.contact_pub = self.create_publisher(Odometry, topic(a, "contact_odom"), CONTROL_QOS)
         self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
         self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS)
@@ -107,6 +108,7 @@ class ArmModuleNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _reject(self, what: str, exc: Exception) -> None:
+        self.rejected += 1
         n = self._log(what)
         if n:
             self.get_logger().error(f"rejected {what} ({exc}); the last safe command stays in force [{n}x]")

@@ -46,6 +46,7 @@ class CoordinatorNode(Node):
         self.core = CoordinatorCore(scn, source)
         self.names = self.core.arms
         self._log = Throttle(1.0)
+        self.rejected = 0
         self.psi_pub, self.fs_pub = {}, {}
         for a in self.names:
             self.psi_pub[a] = self.create_publisher(AccelStamped, topic(a, "psi"), CONTROL_QOS)
@@ -70,6 +71,7 @@ class CoordinatorNode(Node):
                 raise ValueError("non-finite pose or twist")
             return stamp_ns(msg.header.stamp), X, tw
         except ValueError as exc:
+            self.rejected += 1
             n = self._log(what)
             if n:
                 self.get_logger().error(f"rejected {what} ({exc}) [{n}x]")
@@ -82,6 +84,7 @@ class CoordinatorNode(Node):
         try:
             out = self.core.on_contact(arm, *parsed)
         except ValueError as exc:
+            self.rejected += 1
             if self._log(f"order_{arm}"):
                 self.get_logger().error(f"rejected /{arm}/contact_odom ({exc})")
             return

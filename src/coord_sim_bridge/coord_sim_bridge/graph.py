@@ -21,13 +21,13 @@ from coord_common.config import ConfigError, load_scenario
 
 
 def node_parameters(scenario_file: str, overrides: list[str], out_dir: str, timing: str = "lockstep",
-                    wait_for_recorder: bool = True) -> dict:
+                    wait_for_recorder: bool = True, publish_truth: bool = True) -> dict:
     """Parameters of every node, keyed as in a ROS 2 params file."""
     scn = load_scenario(scenario_file, overrides)  # validate before anything starts
     common = {"scenario_file": os.path.abspath(scenario_file), "overrides": list(overrides) or [""]}
     params = {
         "/sim_bridge": {"ros__parameters": {
-            **common, "timing": timing,
+            **common, "timing": timing, "publish_truth": publish_truth,
             "wait_for_subscribers": ["/object/odom_truth"] if wait_for_recorder else [""]}},
         "/coordinator": {"ros__parameters": {**common}},
         "/recorder": {"ros__parameters": {**common, "out_dir": os.path.abspath(out_dir)}},
@@ -103,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=False, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--timing", default="lockstep", choices=("lockstep", "realtime"))
+    ap.add_argument("--no-record", action="store_true", help="params: the bridge neither waits for a recorder "
+                    "nor publishes truth topics")
     args = ap.parse_args(argv)
     try:
         scn = load_scenario(args.scenario, args.overrides)
@@ -114,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         print(" ".join(scn.arm_names))
     elif args.action == "params":
         path = os.path.join(out, "params.yaml")
-        write_params(path, node_parameters(args.scenario, args.overrides, out, args.timing))
+        write_params(path, node_parameters(args.scenario, args.overrides, out, args.timing,
+                                           wait_for_recorder=not args.no_record, publish_truth=not args.no_record))
         print(path)
     else:
         print(json.dumps(run_in_process(args.scenario, args.overrides, out, args.timing), indent=2))

@@ -1,0 +1,153 @@
+"""The ROS 2 node graph over real DDS: in-process and multi-process runs
+checked from the truth topics, the bridge's interface, and bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from conftest import REPO, scenario_path
+from coord_common.node_main import make_executor
+from coord_sim_bridge.graph import run_in_process
+
+SCENARIO = scenario_path("two_arm_transport")
+
+
+@pytest.fixture(scope="module")
+def in_process_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("inproc")
+    report = run_in_process(SCENARIO, ["duration=2.0"], str(out), timeout_s=120)
+    return out, report
+
+
+def test_in_process_transport_tracks_and_squeezes(in_process_run):
+    out, r = in_process_run
+    assert r["missed_steps"] == 0 and r["steps"] == 2000
+    assert r["samples"] > 1900
+    assert r["rms_position_error_m"] < 1e-4
+    assert r["rms_orientation_error_rad"] < 1e-3
+    assert abs(r["internal_force_measured_N"] - 20.0) < 0.2  # within 1 %
+    assert r["torque_saturation_fraction"] == 0.0
+    for f in ("report.json", "timeseries.csv", "tracking.png"):
+        assert (out / f).stat().st_size > 0
+
+
+def _column(path, name):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return np.array([float(r[name]) for r in rows])
+
+
+def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, tmp_path):
+    """scripts/launch_graph.sh starts one process per node; in lockstep the result
+    is the in-process one, step for step."""
+    out = tmp_path / "multi"
+    res = subprocess.run(["bash", os.path.join(REPO, "scripts", "launch_graph.sh"), SCENARIO, "--out", str(out),
+                          "--set", "duration=2.0"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    r = json.loads((out / "report.json").read_text())
+    assert r["n_arms"] == 2 and r["missed_steps"] == 0 and r["steps"] == 2000
+    assert r["rms_position_error_m"] < 1e-4
+    inproc, _ = in_process_run
+    for col in ("ex", "ey", "ez", "erz"):
+        a, b = _column(out / "timeseries.csv", col), _column(inproc / "timeseries.csv", col)
+        assert len(a) == len(b)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # No node survives the script.
+    time.sleep(0.5)
+    ps = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True)
+    assert ps.stdout.strip() == ""
+
+
+@pytest.fixture
+def bridge():
+    from coord_sim_bridge.bridge_node import SimBridgeNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = SimBridgeNode(context=ctx, parameter_overrides=[
+        Parameter("scenario_file", value=SCENARIO), Parameter("command_timeout_s", value=0.05)])
+    probe = rclpy.create_node("probe", context=ctx)
+    ex = make_executor(ctx)
+    ex.add_node(node)
+    ex.add_node(probe)
+    yield node, probe, ex
+    node.destroy_node()
+    probe.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def spin_for(ex, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+
+
+def test_bridge_exposes_the_documented_interface(bridge):
+    node, probe, ex = bridge
+    expected = {
+        "/clock": "rosgraph_msgs/msg/Clock",
+        "/object/odom_truth": "nav_msgs/msg/Odometry",
+        "/sim/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    }
+    for a in ("left", "right"):
+        expected[f"/{a}/joint_states"] = "sensor_msgs/msg/JointState"
+        expected[f"/{a}/effort_controller/commands"] = "std_msgs/msg/Float64MultiArray"
+        expected[f"/{a}/grasp_wrench_truth"] = "geometry_msgs/msg/WrenchStamped"
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        spin_for(ex, 0.1)
+        topics = dict(probe.get_topic_names_and_types())
+        if all(t in topics for t in expected):
+            break
+    for t, ty in expected.items():
+        assert t in topics and ty in topics[t], t
+    services = dict(probe.get_service_names_and_types())
+    for a in ("left", "right"):
+        assert "std_srvs/srv/SetBool" in services[f"/{a}/grasp"]
+
+
+def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
+    node, probe, ex = bridge
+    pubs = {a: probe.create_publisher(Float64MultiArray, f"/{a}/effort_controller/commands", 10)
+            for a in ("left", "right")}
+    states = []
+    probe.create_subscription(JointState, "/left/joint_states", states.append, 10)
+    probe.create_subscription(JointState, "/right/joint_states", lambda m: None, 10)  # the bridge waits for both
+    good = [1.0] * 7
+    deadline = time.monotonic() + 5
+    while not node.started and time.monotonic() < deadline:
+        spin_for(ex, 0.05)
+    assert node.started
+    for a in pubs:
+        pubs[a].publish(Float64MultiArray(data=good))
+    spin_for(ex, 0.2)
+    np.testing.assert_array_equal(node.last_cmd["left"], good)
+    for bad in ([1.0] * 6, [float("nan")] + [0.0] * 6, [float("inf")] * 7):
+        pubs["left"].publish(Float64MultiArray(data=bad))
+    spin_for(ex, 0.3)
+    assert node.rejected_commands == 3
+    np.testing.assert_array_equal(node.last_cmd["left"], good)
+    assert node.missed_steps >= 1  # no arm module: the timeout steps on
+    assert states and states[-1].name == node.joint_names["left"]
+
+
+def test_a_bad_scenario_stops_a_node_naming_the_key(tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text(f"/coordinator:\n  ros__parameters:\n    scenario_file: {SCENARIO}\n"
+                      "    overrides: ['object.mass=-4']\n")
+    exe = os.path.join(REPO, "install", "lib", "coord_coordinator", "coordinator")
+    res = subprocess.run([exe, "--ros-args", "--params-file", str(params)], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2
+    assert "object.mass" in res.stderr + res.stdout
