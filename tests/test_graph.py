@@ -52,8 +52,20 @@ def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, 
     """scripts/launch_graph.sh starts one process per node; in lockstep the result
     is the in-process one, step for step."""
     out = tmp_path / "multi"
-    res = subprocess.run(["bash", os.path.join(REPO, "scripts", "launch_graph.sh"), SCENARIO, "--out", str(out),
-                          "--set", "duration=2.0"], capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [
+            "bash",
+            os.path.join(REPO, "scripts", "launch_graph.sh"),
+            SCENARIO,
+            "--out",
+            str(out),
+            "--set",
+            "duration=2.0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     r = json.loads((out / "report.json").read_text())
     assert r["n_arms"] == 2 and r["missed_steps"] == 0 and r["steps"] == 2000
@@ -75,8 +87,10 @@ def bridge():
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    node = SimBridgeNode(context=ctx, parameter_overrides=[
-        Parameter("scenario_file", value=SCENARIO), Parameter("command_timeout_s", value=0.05)])
+    node = SimBridgeNode(
+        context=ctx,
+        parameter_overrides=[Parameter("scenario_file", value=SCENARIO), Parameter("command_timeout_s", value=0.05)],
+    )
     probe = rclpy.create_node("probe", context=ctx)
     ex = make_executor(ctx)
     ex.add_node(node)
@@ -119,8 +133,9 @@ def test_bridge_exposes_the_documented_interface(bridge):
 
 def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
     node, probe, ex = bridge
-    pubs = {a: probe.create_publisher(Float64MultiArray, f"/{a}/effort_controller/commands", 10)
-            for a in ("left", "right")}
+    pubs = {
+        a: probe.create_publisher(Float64MultiArray, f"/{a}/effort_controller/commands", 10) for a in ("left", "right")
+    }
     states = []
     probe.create_subscription(JointState, "/left/joint_states", states.append, 10)
     probe.create_subscription(JointState, "/right/joint_states", lambda m: None, 10)  # the bridge waits for both
@@ -144,10 +159,10 @@ def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
 
 def test_a_bad_scenario_stops_a_node_naming_the_key(tmp_path):
     params = tmp_path / "p.yaml"
-    params.write_text(f"/coordinator:\n  ros__parameters:\n    scenario_file: {SCENARIO}\n"
-                      "    overrides: ['object.mass=-4']\n")
+    params.write_text(
+        f"/coordinator:\n  ros__parameters:\n    scenario_file: {SCENARIO}\n    overrides: ['object.mass=-4']\n"
+    )
     exe = os.path.join(REPO, "install", "lib", "coord_coordinator", "coordinator")
-    res = subprocess.run([exe, "--ros-args", "--params-file", str(params)], capture_output=True, text=True,
-                         timeout=60)
+    res = subprocess.run([exe, "--ros-args", "--params-file", str(params)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert "object.mass" in res.stderr + res.stdout

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.task import Future
 
 
 def make_executor(context=None):
@@ -24,6 +25,8 @@ def make_executor(context=None):
 
 
 def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = None, linger_s: float = 1.0) -> int:
+    """Run one node. `until(node)` returns an rclpy Future that ends the run when
+    done (the executor's own loop waits on it: no Python polling per event)."""
     args = sys.argv if argv is None else argv
     rclpy.init(args=args)
     node = None
@@ -34,14 +37,14 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
             return int(exc.code or 2)
         executor = make_executor()
         executor.add_node(node)
-        done_at = None
-        while rclpy.ok():
+        # spin_once in a Python loop: the EventsExecutor's own blocking spins did not
+        # return on SIGINT/SIGTERM here, and did not fire timers in a process of its own.
+        finished = until(node) if until is not None else Future()
+        while rclpy.ok() and not finished.done():
             executor.spin_once(timeout_sec=0.1)
-            if until is not None and until(node):
-                done_at = done_at or time.monotonic()
-                # Linger so that latched results reach late subscribers.
-                if time.monotonic() - done_at > linger_s:
-                    break
+        end = time.monotonic() + linger_s  # so that latched results reach late subscribers
+        while rclpy.ok() and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0

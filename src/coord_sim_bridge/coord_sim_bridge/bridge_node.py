@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -79,6 +80,7 @@ class SimBridgeNode(Node):
         self.n_steps = int(round(scn.duration / scn.dt))
         self.k = 0
         self.done = False
+        self.finished = Future()  # completes when the scenario's duration is simulated
         self.started = False
         self._throttle = Throttle(1.0)
 
@@ -192,6 +194,14 @@ class SimBridgeNode(Node):
 
     def _publish_state(self) -> None:
         ns = self.k * self.dt_ns
+        # Joint states first: they start the critical path (arm modules).
+        for a in self.names:
+            q, v, eff = self.cell.joint_state(a)
+            m = self._js_msgs[a]
+            set_stamp(m.header.stamp, ns)
+            m.position, m.velocity, m.effort = q.tolist(), v.tolist(), eff.tolist()
+            self.js_pub[a].publish(m)
+        self._t_pub = time.monotonic()
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(ns, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
         if self.publish_truth:
@@ -202,13 +212,6 @@ class SimBridgeNode(Node):
             for a in self.names:
                 vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
                 self.wrench_pub[a].publish(self._wrench)
-        for a in self.names:
-            q, v, eff = self.cell.joint_state(a)
-            m = self._js_msgs[a]
-            set_stamp(m.header.stamp, ns)
-            m.position, m.velocity, m.effort = q.tolist(), v.tolist(), eff.tolist()
-            self.js_pub[a].publish(m)
-        self._t_pub = time.monotonic()
 
     def _step(self) -> None:
         now = time.monotonic()
@@ -233,6 +236,7 @@ class SimBridgeNode(Node):
         self._publish_state()  # the final state, for the recorder
         self.done = True
         self.publish_diagnostics()
+        self.finished.set_result(True)
         self.get_logger().info(f"done: {self.k} steps, {self.missed_steps} missed")
 
     def diagnostics(self) -> dict:
@@ -271,7 +275,7 @@ class SimBridgeNode(Node):
 def main(argv: list[str] | None = None) -> int:
     from coord_common.node_main import spin_node
 
-    return spin_node(SimBridgeNode, argv, until=lambda n: n.done)
+    return spin_node(SimBridgeNode, argv, until=lambda n: n.finished)
 
 
 if __name__ == "__main__":

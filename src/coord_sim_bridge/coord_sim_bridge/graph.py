@@ -13,22 +13,32 @@ import argparse
 import json
 import os
 import sys
-import time
 
 import yaml
 
 from coord_common.config import ConfigError, load_scenario
 
 
-def node_parameters(scenario_file: str, overrides: list[str], out_dir: str, timing: str = "lockstep",
-                    wait_for_recorder: bool = True, publish_truth: bool = True) -> dict:
+def node_parameters(
+    scenario_file: str,
+    overrides: list[str],
+    out_dir: str,
+    timing: str = "lockstep",
+    wait_for_recorder: bool = True,
+    publish_truth: bool = True,
+) -> dict:
     """Parameters of every node, keyed as in a ROS 2 params file."""
     scn = load_scenario(scenario_file, overrides)  # validate before anything starts
     common = {"scenario_file": os.path.abspath(scenario_file), "overrides": list(overrides) or [""]}
     params = {
-        "/sim_bridge": {"ros__parameters": {
-            **common, "timing": timing, "publish_truth": publish_truth,
-            "wait_for_subscribers": ["/object/odom_truth"] if wait_for_recorder else [""]}},
+        "/sim_bridge": {
+            "ros__parameters": {
+                **common,
+                "timing": timing,
+                "publish_truth": publish_truth,
+                "wait_for_subscribers": ["/object/odom_truth"] if wait_for_recorder else [""],
+            }
+        },
         "/coordinator": {"ros__parameters": {**common}},
         "/recorder": {"ros__parameters": {**common, "out_dir": os.path.abspath(out_dir)}},
     }
@@ -39,6 +49,7 @@ def node_parameters(scenario_file: str, overrides: list[str], out_dir: str, timi
 
 def write_params(path: str, params: dict) -> None:
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+
     class NoAliases(yaml.SafeDumper):  # rcl's params parser refuses YAML aliases
         def ignore_aliases(self, data):
             return True
@@ -47,8 +58,14 @@ def write_params(path: str, params: dict) -> None:
         yaml.dump(params, f, Dumper=NoAliases, sort_keys=False)
 
 
-def run_in_process(scenario_file: str, overrides: list[str], out_dir: str, timing: str = "lockstep",
-                   timeout_s: float = 600.0, extra: dict | None = None) -> dict:
+def run_in_process(
+    scenario_file: str,
+    overrides: list[str],
+    out_dir: str,
+    timing: str = "lockstep",
+    timeout_s: float = 600.0,
+    extra: dict | None = None,
+) -> dict:
     """Run the whole graph in this process; returns the recorder's report.
     `extra` maps a node key (as in node_parameters) to more parameters."""
     import rclpy
@@ -84,11 +101,9 @@ def run_in_process(scenario_file: str, overrides: list[str], out_dir: str, timin
         executor = make_executor(context)
         for n in nodes:
             executor.add_node(n)
-        deadline = time.monotonic() + timeout_s
-        while not recorder.done:
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"the graph did not finish within {timeout_s} s (step {bridge.k})")
+        executor.spin_until_future_complete(recorder.finished, timeout_sec=timeout_s)
+        if not recorder.done:
+            raise TimeoutError(f"the graph did not finish within {timeout_s} s (step {bridge.k})")
         return recorder.report
     finally:
         for n in nodes:
@@ -103,8 +118,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=False, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--timing", default="lockstep", choices=("lockstep", "realtime"))
-    ap.add_argument("--no-record", action="store_true", help="params: the bridge neither waits for a recorder "
-                    "nor publishes truth topics")
+    ap.add_argument(
+        "--no-record",
+        action="store_true",
+        help="params: the bridge neither waits for a recorder nor publishes truth topics",
+    )
     args = ap.parse_args(argv)
     try:
         scn = load_scenario(args.scenario, args.overrides)
@@ -116,8 +134,17 @@ def main(argv: list[str] | None = None) -> int:
         print(" ".join(scn.arm_names))
     elif args.action == "params":
         path = os.path.join(out, "params.yaml")
-        write_params(path, node_parameters(args.scenario, args.overrides, out, args.timing,
-                                           wait_for_recorder=not args.no_record, publish_truth=not args.no_record))
+        write_params(
+            path,
+            node_parameters(
+                args.scenario,
+                args.overrides,
+                out,
+                args.timing,
+                wait_for_recorder=not args.no_record,
+                publish_truth=not args.no_record,
+            ),
+        )
         print(path)
     else:
         print(json.dumps(run_in_process(args.scenario, args.overrides, out, args.timing), indent=2))

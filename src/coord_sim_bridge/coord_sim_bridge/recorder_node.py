@@ -18,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from coord_common.distribution import null_space_projector
@@ -42,14 +43,22 @@ class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__("recorder", **kwargs)
         self.scenario = scn = declare_scenario(self)
-        self.out_dir = declare_validated(self, "out_dir", "", "folder for report.json, timeseries.csv, tracking.png",
-                                         lambda v: None if v else "must be set")
+        self.out_dir = declare_validated(
+            self,
+            "out_dir",
+            "",
+            "folder for report.json, timeseries.csv, tracking.png",
+            lambda v: None if v else "must be set",
+        )
         self.runner = declare_validated(self, "runner", "graph", "label of the runner in the report")
         self.names = scn.arm_names
         grasps = {scn.arms[a].grasp: scn.object.grasps[scn.arms[a].grasp] for a in self.names}
-        self.truth = ObjectModel.from_spec(type(scn.object)(scn.object.mass, scn.object.size, scn.object.com,
-                                                            scn.object.inertia, scn.object.initial_pose, grasps),
-                                           scn.gravity)
+        self.truth = ObjectModel.from_spec(
+            type(scn.object)(
+                scn.object.mass, scn.object.size, scn.object.com, scn.object.inertia, scn.object.initial_pose, grasps
+            ),
+            scn.gravity,
+        )
         self.traj = SE3Trajectory.from_waypoints(scn.waypoints)
         self.dt_ns = int(round(scn.dt * 1e9))
         self.final_ns = int(round(scn.duration / scn.dt)) * self.dt_ns
@@ -62,11 +71,13 @@ class RecorderNode(Node):
         self.log = RunLog()
         self.diag: dict | None = None
         self.done = False
+        self.finished = Future()
         self.report: dict | None = None
         self.create_subscription(Odometry, "/object/odom_truth", self._on_odom, CONTROL_QOS)
         for a in self.names:
-            self.create_subscription(WrenchStamped, topic(a, "grasp_wrench_truth"),
-                                     lambda m, a=a: self._on_wrench(a, m), CONTROL_QOS)
+            self.create_subscription(
+                WrenchStamped, topic(a, "grasp_wrench_truth"), lambda m, a=a: self._on_wrench(a, m), CONTROL_QOS
+            )
             self.create_subscription(WrenchStamped, topic(a, "f_s"), lambda m, a=a: self._on_fs(a, m), CONTROL_QOS)
         self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
         self.create_subscription(DiagnosticArray, "/sim/diagnostics", self._on_diag, LATCHED_QOS)
@@ -100,8 +111,9 @@ class RecorderNode(Node):
         W = np.concatenate([w[a] for a in self.names])
         X = msg_to_pose(m.pose.pose)
         tw = msg_to_vec6(m.twist.twist.linear, m.twist.twist.angular)
-        self.truth.update(root_configuration(X.translation, X.rotation),
-                          root_velocity_from_world(X.rotation, tw[:3], tw[3:]))
+        self.truth.update(
+            root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
+        )
         d = self.traj.sample(ns * 1e-9)
         cmd_ns = ns - COMMAND_LAG_STEPS * self.dt_ns
         fs = self._fs.get(cmd_ns)
@@ -110,8 +122,9 @@ class RecorderNode(Node):
             fi = self._fi.get(cmd_ns, self._fi_last)
             self._fi_last = fi
             P = null_space_projector(self.truth.grasp_map())
-            self.log.append(ns * 1e-9, X.translation - d.position, pin.log3(X.rotation @ d.rotation.T), W, F_cmd,
-                            P @ W, fi)
+            self.log.append(
+                ns * 1e-9, X.translation - d.position, pin.log3(X.rotation @ d.rotation.T), W, F_cmd, P @ W, fi
+            )
         for store in (self._fs, self._fi):
             for old in [k for k in store if k < cmd_ns]:
                 del store[old]
@@ -128,18 +141,26 @@ class RecorderNode(Node):
         if self.done or self.diag is None or not self.diag.get("done") or not self.log.t:
             return
         d = self.diag
-        self.report = summarize(self.scenario, self.log, self.runner, d["wall_time_s"], d["saturated_steps"],
-                                d["missed_steps"], {"median": d["cycle_median_us"], "p99": d["cycle_p99_us"]},
-                                {"rejected_commands": d["rejected_commands"], "steps": d["steps"]})
+        self.report = summarize(
+            self.scenario,
+            self.log,
+            self.runner,
+            d["wall_time_s"],
+            d["saturated_steps"],
+            d["missed_steps"],
+            {"median": d["cycle_median_us"], "p99": d["cycle_p99_us"]},
+            {"rejected_commands": d["rejected_commands"], "steps": d["steps"]},
+        )
         write_outputs(self.out_dir, self.log, self.report, self.scenario)
         self.get_logger().info(f"report written to {self.out_dir}")
         self.done = True
+        self.finished.set_result(True)
 
 
 def main(argv: list[str] | None = None) -> int:
     from coord_common.node_main import spin_node
 
-    return spin_node(RecorderNode, argv, until=lambda n: n.done, linger_s=0.0)
+    return spin_node(RecorderNode, argv, until=lambda n: n.finished, linger_s=0.0)
 
 
 if __name__ == "__main__":

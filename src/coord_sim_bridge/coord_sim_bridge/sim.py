@@ -139,11 +139,13 @@ class PyBulletCell:
         v = np.asarray(lin) + cross3(w, X.translation - X_com.translation)
         return X, np.concatenate([v, w])
 
-    def _link_com_pose(self, body: int, link: int) -> pin.SE3:
+    def _link_com_pose(self, body: int, link: int, fresh: bool = True) -> pin.SE3:
+        """CoM frame of a link. `fresh=False` reads the state of the last step
+        (cheaper; only wrong right after a joint reset)."""
         if link < 0:
             pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
         else:
-            pos, orn = p.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=self.client)[:2]
+            pos, orn = p.getLinkState(body, link, computeForwardKinematics=fresh, physicsClientId=self.client)[:2]
         return _pose(pos, orn)
 
     def tool_pose(self, arm: str) -> pin.SE3:
@@ -194,7 +196,7 @@ class PyBulletCell:
         if a["constraint"] is None:
             return np.zeros(6)
         r = np.asarray(p.getConstraintState(a["constraint"], physicsClientId=self.client))
-        R_frame = (self._link_com_pose(a["body"], a["tool_link"]) * a["parent_frame"]).rotation
+        R_frame = (self._link_com_pose(a["body"], a["tool_link"], fresh=False) * a["parent_frame"]).rotation
         return -np.concatenate([r[:3], R_frame @ r[3:]])
 
     # ------------------------------------------------------------------ stepping
