@@ -1,0 +1,50 @@
+"""The coordinator's per-step logic: it computes once every arm has reported a
+stamp, and rejects stale, out-of-order or malformed input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from geometry_msgs.msg import Pose
+
+from coord_common.cell import initial_grasp_pose
+from coord_common.ros_io import msg_to_pose, pose_to_msg
+from coord_coordinator.coordinator import CoordinatorCore
+
+
+def test_computes_when_every_arm_has_reported(transport):
+    core = CoordinatorCore(transport)
+    X = {a: initial_grasp_pose(transport, a) for a in transport.arms}
+    assert core.on_contact("left", 0, X["left"], np.zeros(6)) is None
+    out = core.on_contact("right", 0, X["right"], np.zeros(6))
+    assert out is not None
+    np.testing.assert_allclose(out.error, 0.0, atol=1e-9)  # estimate = initial pose = x_d(0)
+    # Static hold: the arms carry the weight, and squeeze with 20 N.
+    assert out.f_s[2] + out.f_s[8] == pytest.approx(transport.object.mass * 9.81)
+    assert np.linalg.norm(out.f_internal[:3]) == pytest.approx(20.0)
+
+
+def test_rejects_old_and_unknown_input(transport):
+    core = CoordinatorCore(transport)
+    X = {a: initial_grasp_pose(transport, a) for a in transport.arms}
+    core.on_contact("left", 5, X["left"], np.zeros(6))
+    core.on_contact("right", 5, X["right"], np.zeros(6))
+    with pytest.raises(ValueError, match="not newer"):
+        core.on_contact("left", 5, X["left"], np.zeros(6))
+    with pytest.raises(ValueError, match="unknown arm"):
+        core.on_contact("thumb", 6, X["left"], np.zeros(6))
+    with pytest.raises(ValueError, match="state_source"):
+        CoordinatorCore(transport, "guess")
+
+
+def test_a_bad_quaternion_is_rejected():
+    m = Pose()
+    pose_to_msg(pin.SE3.Identity(), m)
+    assert np.allclose(msg_to_pose(m).rotation, np.eye(3))
+    m.orientation.w = 0.5
+    with pytest.raises(ValueError, match="norm"):
+        msg_to_pose(m)
+    m.orientation.w = float("nan")
+    with pytest.raises(ValueError, match="norm"):
+        msg_to_pose(m)
