@@ -22,7 +22,8 @@ from coord_common.object_model import (
     root_velocity_from_world,
     root_world_velocity,
 )
-from coord_common.se3 import matrix_to_quat_xyzw, quat_xyzw_to_matrix
+from coord_common.se3 import quat_xyzw_to_matrix
+from coord_sim_bridge.sim import load_arm_body
 
 
 def _jacobian_times_v(arm: ArmModel, q, v):
@@ -164,27 +165,10 @@ def test_pinocchio_arm_matches_pybullet(transport, arm_name, robot, rng):
     arm = ArmModel(spec, transport.gravity)
     c = p.connect(p.DIRECT)
     try:
-        base = spec.base.se3()
-        body = p.loadURDF(
-            spec.robot.urdf,
-            base.translation.tolist(),
-            matrix_to_quat_xyzw(base.rotation).tolist(),
-            useFixedBase=True,
-            flags=p.URDF_USE_INERTIA_FROM_FILE,
-            physicsClientId=c,
-        )
+        body, joints, link_of = load_arm_body(spec, c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
-        joints = [
-            j
-            for j in range(p.getNumJoints(body, physicsClientId=c))
-            if p.getJointInfo(body, j, physicsClientId=c)[2] == p.JOINT_REVOLUTE
-        ]
         assert [p.getJointInfo(body, j, physicsClientId=c)[1].decode() for j in joints] == arm.joint_names
-        tool_link = next(
-            j
-            for j in range(p.getNumJoints(body, physicsClientId=c))
-            if p.getJointInfo(body, j, physicsClientId=c)[12].decode() == spec.robot.tool_link
-        )
+        tool_link = link_of[spec.robot.tool_link]
         for _ in range(5):
             q = pin.randomConfiguration(arm.model)
             v = rng.normal(size=arm.n)

@@ -18,10 +18,12 @@ nothing here assumes nv = 6.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 
-from coord_common.config import ObjectSpec
+from coord_common.config import ObjectSpec, Scenario
 from coord_common.se3 import cross3
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -66,6 +68,14 @@ class ObjectModel:
             model.addFrame(pin.Frame(fname, jid, 0, pose.se3(), pin.FrameType.OP_FRAME))
             names.append(fname)
         return cls(model, names)
+
+    @classmethod
+    def for_arms(cls, scenario: Scenario, arm_names: list[str], mass_scale: float = 1.0) -> ObjectModel:
+        """The scenario's object with the grasp frames of `arm_names`, in that order
+        (the order of the columns of G and of the stacked wrenches)."""
+        o = scenario.object
+        grasps = {scenario.arms[a].grasp: o.grasps[scenario.arms[a].grasp] for a in arm_names}
+        return cls.from_spec(dataclasses.replace(o, grasps=grasps), scenario.gravity, mass_scale)
 
     # ------------------------------------------------------------------
     def update(self, q: np.ndarray, v: np.ndarray) -> None:

@@ -98,17 +98,7 @@ def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> C
     """The coordinator law of a scenario, over `arm_names` (default: all arms)."""
     names = arm_names or scenario.arm_names
     ctrl = scenario.controller
-    obj_spec = scenario.object
-    grasp_order = [scenario.arms[a].grasp for a in names]
-    spec = type(obj_spec)(
-        obj_spec.mass,
-        obj_spec.size,
-        obj_spec.com,
-        obj_spec.inertia,
-        obj_spec.initial_pose,
-        {g: obj_spec.grasps[g] for g in grasp_order},
-    )
-    model = ObjectModel.from_spec(spec, scenario.gravity, ctrl.object_mass_scale)
+    model = ObjectModel.for_arms(scenario, names, ctrl.object_mass_scale)
     index = {a: i for i, a in enumerate(names)}
     pairs = [
         (index[s.between[0]], index[s.between[1]], s.force)

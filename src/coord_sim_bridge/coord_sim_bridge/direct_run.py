@@ -42,17 +42,7 @@ def run(
         tr = coord.trajectory
         tr.positions = [pp + initial_offset[:3] for pp in tr.positions]
         tr.rotations = [pin.exp3(initial_offset[3:]) @ R for R in tr.rotations]
-    truth = ObjectModel.from_spec(
-        type(scenario.object)(
-            scenario.object.mass,
-            scenario.object.size,
-            scenario.object.com,
-            scenario.object.inertia,
-            scenario.object.initial_pose,
-            {scenario.arms[a].grasp: scenario.object.grasps[scenario.arms[a].grasp] for a in names},
-        ),
-        scenario.gravity,
-    )
+    truth = ObjectModel.for_arms(scenario, names)
     placements = coord.model.grasp_placements()
     cell = PyBulletCell(scenario, q0, gui=scenario.sim.gui)
     for a in names:

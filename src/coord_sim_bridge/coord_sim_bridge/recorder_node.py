@@ -52,13 +52,7 @@ class RecorderNode(Node):
         )
         self.runner = declare_validated(self, "runner", "graph", "label of the runner in the report")
         self.names = scn.arm_names
-        grasps = {scn.arms[a].grasp: scn.object.grasps[scn.arms[a].grasp] for a in self.names}
-        self.truth = ObjectModel.from_spec(
-            type(scn.object)(
-                scn.object.mass, scn.object.size, scn.object.com, scn.object.inertia, scn.object.initial_pose, grasps
-            ),
-            scn.gravity,
-        )
+        self.truth = ObjectModel.for_arms(scn, self.names)
         self.traj = SE3Trajectory.from_waypoints(scn.waypoints)
         self.dt_ns = int(round(scn.dt * 1e9))
         self.final_ns = int(round(scn.duration / scn.dt)) * self.dt_ns

@@ -25,6 +25,27 @@ def _pose(pos, orn) -> pin.SE3:
     return make_pose(np.asarray(pos), quat_xyzw_to_matrix(orn))
 
 
+def load_arm_body(spec, client: int) -> tuple[int, list[int], dict[str, int]]:
+    """Load an arm's URDF at its base pose, inertias from the file. Returns the
+    body, its actuated joint indices, and each link name's index."""
+    base = spec.base.se3()
+    body = p.loadURDF(
+        spec.robot.urdf,
+        base.translation.tolist(),
+        matrix_to_quat_xyzw(base.rotation).tolist(),
+        useFixedBase=True,
+        flags=p.URDF_USE_INERTIA_FROM_FILE,
+        physicsClientId=client,
+    )
+    joints, link_of = [], {}
+    for j in range(p.getNumJoints(body, physicsClientId=client)):
+        info = p.getJointInfo(body, j, physicsClientId=client)
+        link_of[info[12].decode()] = j
+        if info[2] in (p.JOINT_REVOLUTE, p.JOINT_PRISMATIC):
+            joints.append(j)
+    return body, joints, link_of
+
+
 class PyBulletCell:
     """k arms and one box-shaped object, stepped at the scenario's dt."""
 
@@ -40,21 +61,7 @@ class PyBulletCell:
         p.setPhysicsEngineParameter(numSolverIterations=scenario.sim.solver_iterations, physicsClientId=c)
         self.arms: dict[str, dict] = {}
         for name, spec in scenario.arms.items():
-            base = spec.base.se3()
-            body = p.loadURDF(
-                spec.robot.urdf,
-                base.translation.tolist(),
-                matrix_to_quat_xyzw(base.rotation).tolist(),
-                useFixedBase=True,
-                flags=p.URDF_USE_INERTIA_FROM_FILE,
-                physicsClientId=c,
-            )
-            joints, link_of = [], {}
-            for j in range(p.getNumJoints(body, physicsClientId=c)):
-                info = p.getJointInfo(body, j, physicsClientId=c)
-                link_of[info[12].decode()] = j
-                if info[2] in (p.JOINT_REVOLUTE, p.JOINT_PRISMATIC):
-                    joints.append(j)
+            body, joints, link_of = load_arm_body(spec, c)
             for j in range(-1, p.getNumJoints(body, physicsClientId=c)):
                 p.changeDynamics(
                     body,
