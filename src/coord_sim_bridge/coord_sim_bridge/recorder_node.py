@@ -62,6 +62,7 @@ class RecorderNode(Node):
         self._fs: dict[int, dict[str, np.ndarray]] = {}
         self._fi: dict[int, np.ndarray] = {}
         self._fi_last = np.zeros(6 * self.k)
+        self._last_ns = -1
         self.log = RunLog()
         self.diag: dict | None = None
         self.done = False
@@ -81,6 +82,7 @@ class RecorderNode(Node):
         ns = stamp_ns(m.header.stamp)
         self._fs.setdefault(ns, {})[arm] = msg_to_vec6(m.wrench.force, m.wrench.torque)
         self._last_fs_ns = ns
+        self._drain()
 
     def _on_fi(self, m: Float64MultiArray) -> None:
         ns = getattr(self, "_last_fs_ns", None)
@@ -88,20 +90,36 @@ class RecorderNode(Node):
             self._fi[ns] = np.asarray(m.data)
 
     def _on_odom(self, m: Odometry) -> None:
-        ns = stamp_ns(m.header.stamp)
-        self._odom[ns] = m
-        self._try(ns)
+        self._odom[stamp_ns(m.header.stamp)] = m
+        self._drain()
 
     def _on_wrench(self, arm: str, m: WrenchStamped) -> None:
         ns = stamp_ns(m.header.stamp)
         self._wrench.setdefault(ns, {})[arm] = msg_to_vec6(m.wrench.force, m.wrench.torque)
-        self._try(ns)
+        self._drain()
 
-    def _try(self, ns: int) -> None:
-        if ns not in self._odom or len(self._wrench.get(ns, {})) < self.k:
-            return
-        m = self._odom.pop(ns)
-        w = self._wrench.pop(ns)
+    def _command_for(self, ns: int):
+        fs = self._fs.get(ns - COMMAND_LAG_STEPS * self.dt_ns)
+        return fs if fs is not None and len(fs) == self.k else None
+
+    def _drain(self) -> None:
+        """Evaluate, in stamp order, every truth sample whose wrenches and command
+        have all arrived (topics from different processes arrive in any order)."""
+        for ns in sorted(self._odom):
+            if len(self._wrench.get(ns, {})) < self.k:
+                break
+            cmd_ns = ns - COMMAND_LAG_STEPS * self.dt_ns
+            if cmd_ns >= 0 and self._command_for(ns) is None:
+                if not (self._fs and max(self._fs) > cmd_ns):
+                    break  # wait for it; a newer one in hand means it will never come
+            self._evaluate(ns, self._odom.pop(ns), self._wrench.pop(ns), self._command_for(ns), cmd_ns)
+        if self._odom == {} and self._last_ns >= self.final_ns:
+            self._maybe_finish()
+
+    def _evaluate(self, ns: int, m: Odometry, w: dict, fs, cmd_ns: int) -> None:
+        self._last_ns = ns
+        if fs is None:
+            return  # the first steps, before any command
         W = np.concatenate([w[a] for a in self.names])
         X = msg_to_pose(m.pose.pose)
         tw = msg_to_vec6(m.twist.twist.linear, m.twist.twist.angular)
@@ -109,21 +127,14 @@ class RecorderNode(Node):
             root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
         )
         d = self.traj.sample(ns * 1e-9)
-        cmd_ns = ns - COMMAND_LAG_STEPS * self.dt_ns
-        fs = self._fs.get(cmd_ns)
-        if ns > 0 and fs is not None and len(fs) == self.k:
-            F_cmd = np.concatenate([fs[a] for a in self.names])
-            fi = self._fi.get(cmd_ns, self._fi_last)
-            self._fi_last = fi
-            P = null_space_projector(self.truth.grasp_map())
-            self.log.append(
-                ns * 1e-9, X.translation - d.position, pin.log3(X.rotation @ d.rotation.T), W, F_cmd, P @ W, fi
-            )
+        F_cmd = np.concatenate([fs[a] for a in self.names])
+        fi = self._fi.get(cmd_ns, self._fi_last)
+        self._fi_last = fi
+        P = null_space_projector(self.truth.grasp_map())
+        self.log.append(ns * 1e-9, X.translation - d.position, pin.log3(X.rotation @ d.rotation.T), W, F_cmd, P @ W, fi)
         for store in (self._fs, self._fi):
             for old in [k for k in store if k < cmd_ns]:
                 del store[old]
-        if ns >= self.final_ns:
-            self._maybe_finish()
 
     def _on_diag(self, m: DiagnosticArray) -> None:
         for st in m.status:
@@ -132,7 +143,7 @@ class RecorderNode(Node):
         self._maybe_finish()
 
     def _maybe_finish(self) -> None:
-        if self.done or self.diag is None or not self.diag.get("done") or not self.log.t:
+        if self.done or self.diag is None or not self.diag.get("done") or self._last_ns < self.final_ns:
             return
         d = self.diag
         self.report = summarize(
