@@ -1,9 +1,11 @@
 """One `main` for every node executable: init, spin on the EventsExecutor
-(about twice as fast as the SingleThreadedExecutor here), clean shutdown on
+(on the transport graph: real-time factor 0.32 against 0.21 for the
+SingleThreadedExecutor), clean shutdown on
 SIGINT/SIGTERM, exit code 2 on a bad parameter or scenario."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -14,6 +16,12 @@ from rclpy.task import Future
 
 
 def make_executor(context=None):
+    """The EventsExecutor, unless COORD_EXECUTOR=single asks for rclpy's
+    SingleThreadedExecutor (for comparison)."""
+    if os.environ.get("COORD_EXECUTOR") == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
     try:
         from rclpy.experimental import EventsExecutor
 
@@ -37,8 +45,9 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
             return int(exc.code or 2)
         executor = make_executor()
         executor.add_node(node)
-        # spin_once in a Python loop: the EventsExecutor's own blocking spins did not
-        # return on SIGINT/SIGTERM here, and did not fire timers in a process of its own.
+        # spin_once with a timeout, in a Python loop: the EventsExecutor's blocking
+        # spin(), spin_until_future_complete() and spin_once(None) never fired this
+        # node's timers when it ran in a process of its own (rclpy 7.1.6, seen here).
         finished = until(node) if until is not None else Future()
         while rclpy.ok() and not finished.done():
             executor.spin_once(timeout_sec=0.1)
