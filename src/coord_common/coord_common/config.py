@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from coord_common.se3 import pose_from_xyz_rpy
+
 
 class ConfigError(ValueError):
     """A scenario value is missing, of the wrong type or shape, or out of range."""
@@ -131,8 +133,6 @@ class PoseSpec:
     rpy: np.ndarray
 
     def se3(self):
-        from coord_common.se3 import pose_from_xyz_rpy
-
         return pose_from_xyz_rpy(self.position, self.rpy)
 
 

@@ -58,6 +58,14 @@ class SE3Trajectory:
             [w.time for w in waypoints], [w.position for w in waypoints], [rpy_to_matrix(w.rpy) for w in waypoints]
         )
 
+    def moved(self, offset: np.ndarray) -> SE3Trajectory:
+        """The same trajectory moved in the world: positions + offset[:3], rotations
+        pre-multiplied by exp(offset[3:])."""
+        dR = rotation_exp(offset[3:])
+        return SE3Trajectory(
+            list(self.times), [p + offset[:3] for p in self.positions], [dR @ R for R in self.rotations]
+        )
+
     @property
     def end_time(self) -> float:
         return float(self.times[-1])

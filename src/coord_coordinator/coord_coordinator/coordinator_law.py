@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coord_common.distribution import internal_force, squeeze_request, weighted_pinv
+from coord_common.distribution import block_diag, internal_force, squeeze_request, weighted_pinv
 from coord_common.object_model import ObjectModel, root_acceleration_from_world, root_pose, root_world_velocity
 from coord_common.trajectory import SE3Trajectory, pose_error
 
@@ -89,8 +89,6 @@ class CoordinatorLaw:
 def weight_matrix(weights: dict[str, np.ndarray], arm_names: list[str]) -> np.ndarray:
     """P for the grasping arms, in their order: block-diagonal of each arm's
     6x6 weight (diagonal blocks give the memo's (31))."""
-    from coord_common.distribution import block_diag
-
     return block_diag([weights[a] for a in arm_names])
 
 

@@ -117,8 +117,6 @@ class SimBridgeNode(Node):
         self._wall0 = None
         self._ready_since = None
         self.create_timer(0.005, self._poll)
-        if self.timing == "realtime":
-            self._rt_timer = None
         self.get_logger().info(
             f"{scn.name}: {len(self.names)} arms, dt = {scn.dt * 1e3:g} ms, {self.n_steps} steps, {self.timing}"
         )
@@ -145,7 +143,7 @@ class SimBridgeNode(Node):
             self._wall0 = now
             self.get_logger().info("all peers present: stepping")
             if self.timing == "realtime":
-                self._rt_timer = self.create_timer(self.scenario.dt, self._realtime_step)
+                self.create_timer(self.scenario.dt, self._realtime_step)
             self._publish_state()
             return
         if self.timing == "lockstep" and not self.done and now - self._t_pub > self.command_timeout:

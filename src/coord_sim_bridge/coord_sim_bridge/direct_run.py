@@ -39,9 +39,7 @@ def run(
     postures = {a: PostureGains(q0[a].copy(), ctrl.posture_kp, ctrl.posture_kv, ctrl.damping) for a in names}
     coord = coordinator_from_scenario(scenario)
     if initial_offset is not None:
-        tr = coord.trajectory
-        tr.positions = [pp + initial_offset[:3] for pp in tr.positions]
-        tr.rotations = [pin.exp3(initial_offset[3:]) @ R for R in tr.rotations]
+        coord.trajectory = coord.trajectory.moved(np.asarray(initial_offset, dtype=float))
     truth = ObjectModel.for_arms(scenario, names)
     placements = coord.model.grasp_placements()
     cell = PyBulletCell(scenario, q0, gui=scenario.sim.gui)
