@@ -41,8 +41,10 @@ run_node() {  # run_node LOGNAME PKG EXE [ros args...]
   pids+=($!)
 }
 
+progress_pid=""
 stop_all() {
   local p
+  if [ -n "$progress_pid" ]; then pkill -P $$ -f "tail -n \+1 -f $out/logs" 2>/dev/null || true; fi
   for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
   for _ in $(seq 50); do
     local alive=0
@@ -63,7 +65,9 @@ bridge_pid="${pids[-1]}"
 echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); logs in $out/logs" >&2
 
 # Progress: the bridge logs every tenth of the run.
-tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
+tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null \
+  | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
+progress_pid=$!
 wait_pid="$bridge_pid"
 [ "$record" = 1 ] && wait_pid="${pids[0]}"
 status=0

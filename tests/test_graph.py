@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import subprocess
 import time
 
@@ -166,3 +167,26 @@ def test_a_bad_scenario_stops_a_node_naming_the_key(tmp_path):
     res = subprocess.run([exe, "--ros-args", "--params-file", str(params)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert "object.mass" in res.stderr + res.stdout
+
+
+def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+    out = tmp_path / "interrupted"
+    proc = subprocess.Popen(
+        ["bash", os.path.join(REPO, "scripts", "launch_graph.sh"), SCENARIO, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    bridge_log = out / "logs" / "sim_bridge.log"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (bridge_log.exists() and "stepping" in bridge_log.read_text()):
+        time.sleep(0.2)
+    assert "stepping" in bridge_log.read_text()
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.wait(timeout=20)
+    assert proc.returncode == 130
+    time.sleep(0.5)
+    assert subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.strip() == ""
+    for log in (out / "logs").iterdir():
+        assert "Traceback" not in log.read_text(), log.name

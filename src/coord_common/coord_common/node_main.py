@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.task import Future
 
 
@@ -57,6 +58,11 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
+    except _rclpy.RCLError:
+        # A callback that ran on into a shutdown (Ctrl-C mid-publish) is a clean stop.
+        if not rclpy.ok():
+            return 0
+        raise
     finally:
         if node is not None:
             node.destroy_node()
