@@ -24,6 +24,7 @@ from coord_common.ros_io import (
     CONTROL_QOS,
     Throttle,
     declare_scenario,
+    declare_timing,
     declare_validated,
     msg_to_vec6,
     odom_fill,
@@ -43,13 +44,7 @@ class ArmModuleNode(Node):
             "this arm's name in the scenario",
             lambda v: None if v in scn.arms else f"must be one of {', '.join(scn.arms)}",
         )
-        timing = declare_validated(
-            self,
-            "timing",
-            "lockstep",
-            "lockstep | realtime",
-            lambda v: None if v in ("lockstep", "realtime") else "lockstep or realtime",
-        )
+        timing = declare_timing(self)
         stale = declare_validated(
             self,
             "stale_after_s",

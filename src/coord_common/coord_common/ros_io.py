@@ -149,6 +149,17 @@ def declare_validated(node, name: str, default, description: str, check=None):
     return value
 
 
+def declare_timing(node) -> str:
+    """The `timing` parameter: lockstep (deterministic) or realtime (docs/timing.md)."""
+    return declare_validated(
+        node,
+        "timing",
+        "lockstep",
+        "lockstep | realtime",
+        lambda v: None if v in ("lockstep", "realtime") else "lockstep or realtime",
+    )
+
+
 class Throttle:
     """Allows one log line per `period_s` per key, counting what it swallowed."""
 

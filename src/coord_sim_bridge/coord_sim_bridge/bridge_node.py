@@ -30,6 +30,7 @@ from coord_common.ros_io import (
     WORLD_FRAME,
     Throttle,
     declare_scenario,
+    declare_timing,
     declare_validated,
     odom_fill,
     set_stamp,
@@ -43,13 +44,7 @@ class SimBridgeNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim_bridge", **kwargs)
         self.scenario = scn = declare_scenario(self)
-        self.timing = declare_validated(
-            self,
-            "timing",
-            "lockstep",
-            "lockstep | realtime",
-            lambda v: None if v in ("lockstep", "realtime") else "lockstep or realtime",
-        )
+        self.timing = declare_timing(self)
         self.command_timeout = declare_validated(
             self,
             "command_timeout_s",
