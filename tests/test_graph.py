@@ -190,3 +190,13 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     assert subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.strip() == ""
     for log in (out / "logs").iterdir():
         assert "Traceback" not in log.read_text(), log.name
+
+
+def test_realtime_mode_runs_and_tracks(tmp_path):
+    """realtime: the bridge steps on its timer and applies commands as they come;
+    here the loop is slower than dt, so commands arrive late but the arms never
+    fall back to holding (stale_after_s) and tracking stays sub-millimetre."""
+    r = run_in_process(SCENARIO, ["duration=1.0"], str(tmp_path), timing="realtime", timeout_s=120)
+    assert r["steps"] == 1000 and r["samples"] > 900
+    assert r["rms_position_error_m"] < 1e-3
+    assert abs(r["internal_force_measured_N"] - 20.0) < 1.0
