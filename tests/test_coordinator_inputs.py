@@ -3,6 +3,8 @@ stamp, and rejects stale, out-of-order or malformed input."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -48,3 +50,23 @@ def test_a_bad_quaternion_is_rejected():
     m.orientation.w = float("nan")
     with pytest.raises(ValueError, match="norm"):
         msg_to_pose(m)
+
+
+def test_capacity_weights_shift_the_load_to_the_stronger_arm(transport):
+    """(32)-(33): P = diag(1/alpha) times the configured factors, once every arm has
+    reported; the arm with three times the capacity takes the larger share."""
+    scn = dataclasses.replace(transport, distribution=dataclasses.replace(transport.distribution, weights="capacity"))
+    core = CoordinatorCore(scn)
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
+    assert not core.on_capacity("left", np.full(6, 300.0))  # P waits for every arm
+    assert core.on_capacity("right", np.full(6, 100.0))
+    np.testing.assert_allclose(core.law.P, np.r_[np.full(6, 1 / 300), np.full(6, 1 / 100)])
+    core.on_contact("left", 0, X["left"], np.zeros(6))
+    out = core.on_contact("right", 0, X["right"], np.zeros(6))
+    lift_left, lift_right = out.f_s[2], out.f_s[8]
+    assert lift_left + lift_right == pytest.approx(scn.object.mass * 9.81)
+    assert lift_left > 2.0 * lift_right
+    with pytest.raises(ValueError, match="6 finite"):
+        core.on_capacity("left", np.array([1.0, np.nan, 1, 1, 1, 1]))
+    # With weights from the config, capacities are ignored.
+    assert not CoordinatorCore(transport).on_capacity("left", np.full(6, 1.0))

@@ -200,3 +200,11 @@ def test_realtime_mode_runs_and_tracks(tmp_path):
     assert r["steps"] == 1000 and r["samples"] > 900
     assert r["rms_position_error_m"] < 1e-3
     assert abs(r["internal_force_measured_N"] - 20.0) < 1.0
+
+
+def test_capacity_weights_over_the_graph(tmp_path):
+    """Arm modules publish their capacities (32) at 20 Hz; the coordinator weights
+    G_P^+ with them (33). The symmetric transport keeps its accuracy."""
+    r = run_in_process(SCENARIO, ["duration=0.5", "distribution.weights=capacity"], str(tmp_path), timeout_s=120)
+    assert r["missed_steps"] == 0 and r["rms_position_error_m"] < 1e-4
+    assert abs(r["internal_force_measured_N"] - 20.0) < 0.2

@@ -53,9 +53,18 @@ def joint_acceleration(arm: ArmModel, psi: np.ndarray, posture: PostureGains) ->
     return qdd
 
 
+def arm_torques(
+    arm: ArmModel, psi: np.ndarray, f_s: np.ndarray, posture: PostureGains
+) -> tuple[np.ndarray, np.ndarray]:
+    """(tau_i, tau_im) of (44): the whole torque, and tau_im = M_i thetadd_i + N_i,
+    the part that moves the arm itself (what (32) subtracts from the limits)."""
+    tau_m = arm.M @ joint_acceleration(arm, psi, posture) + arm.N
+    return tau_m + arm.J.T @ f_s, tau_m
+
+
 def arm_torque(arm: ArmModel, psi: np.ndarray, f_s: np.ndarray, posture: PostureGains) -> np.ndarray:
     """tau_i of (44), for an `arm` already updated to the current state."""
-    return arm.M @ joint_acceleration(arm, psi, posture) + arm.N + arm.J.T @ f_s
+    return arm_torques(arm, psi, f_s, posture)[0]
 
 
 def resolved_acceleration(arm: ArmModel, target: PoseSample, kp: np.ndarray, kv: np.ndarray) -> np.ndarray:

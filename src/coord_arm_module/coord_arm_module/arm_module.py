@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coord_arm_module.arm_law import PostureGains, arm_torque, hold_torque
+from coord_arm_module.arm_law import PostureGains, arm_torques, hold_torque
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
+from coord_common.distribution import capacity_alpha
 
 
 @dataclass
@@ -61,6 +62,7 @@ class ArmModuleCore:
         self.wanted_ns: int | None = None  # stamp of the command the pending state needs
         self.commands: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (psi, f_s)
         self.q_hold: np.ndarray | None = None
+        self.tau_m = np.zeros(self.model.n)  # the arm's own part of the last torque (32)
         self.mode = "hold"
 
     # ------------------------------------------------------------------ inputs
@@ -141,9 +143,10 @@ class ArmModuleCore:
     def _compute(self, ns: int, q, v, cmd) -> StepResult:
         psi, f_s = cmd
         self.q_hold = q.copy()
-        tau = arm_torque(self.model, psi, f_s, self.posture)
+        tau, tau_m = arm_torques(self.model, psi, f_s, self.posture)
         if not np.all(np.isfinite(tau)):
             return self._hold(q, v, "law gave a non-finite torque")
+        self.tau_m = tau_m
         self.mode = "cooperative"
         return StepResult(tau, "cooperative")
 
@@ -151,4 +154,11 @@ class ArmModuleCore:
         if self.mode != "hold":
             self.q_hold = q.copy()
         self.mode = "hold"
-        return StepResult(hold_torque(self.model, self.q_hold, self.hold_kp, self.hold_kv), "hold", reason)
+        tau = hold_torque(self.model, self.q_hold, self.hold_kp, self.hold_kv)
+        self.tau_m = tau
+        return StepResult(tau, "hold", reason)
+
+    def capacity(self) -> np.ndarray:
+        """alpha of (32) for the 6 wrench directions of the grasp frame (world
+        axes, N and N*m), from the torque left after tau_im at the last step."""
+        return capacity_alpha(self.model.J, self.tau_m, self.model.torque_limits)

@@ -22,14 +22,17 @@ from coord_arm_module.arm_module import ArmModuleCore, InputError, StepResult
 from coord_common.cell import initial_joint_positions
 from coord_common.ros_io import (
     CONTROL_QOS,
+    WORLD_FRAME,
     Throttle,
     declare_scenario,
     declare_timing,
     declare_validated,
     msg_to_vec6,
     odom_fill,
+    set_stamp,
     stamp_ns,
     topic,
+    vec6_to_msg,
 )
 
 
@@ -67,6 +70,12 @@ class ArmModuleNode(Node):
         self.rejected = 0
         self.contact_pub = self.create_publisher(Odometry, topic(a, "contact_odom"), CONTROL_QOS)
         self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
+        # Capacities alpha (32) at a low rate: force along / moment about world x, y, z (N, N*m).
+        self.capacity_pub = self.create_publisher(WrenchStamped, topic(a, "capacity"), CONTROL_QOS)
+        self._capacity_every = max(1, int(round(scn.distribution.capacity_period_s / scn.dt)))
+        self._capacity = WrenchStamped()
+        self._capacity.header.frame_id = WORLD_FRAME
+        self._states = 0
         self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS)
         self.psi_sub = self.create_subscription(AccelStamped, topic(a, "psi"), self._on_psi, CONTROL_QOS)
         self.fs_sub = self.create_subscription(WrenchStamped, topic(a, "f_s"), self._on_fs, CONTROL_QOS)
@@ -119,6 +128,11 @@ class ArmModuleNode(Node):
         X, tw = self.core.contact_state()
         odom_fill(self._odom, ns, f"{self.arm}/tool", X, tw)
         self.contact_pub.publish(self._odom)
+        if self._states % self._capacity_every == 0:
+            set_stamp(self._capacity.header.stamp, ns)
+            vec6_to_msg(self.core.capacity(), self._capacity.wrench.force, self._capacity.wrench.torque)
+            self.capacity_pub.publish(self._capacity)
+        self._states += 1
         if res is None:
             self._pending_since = time.monotonic()
         self._send(res)

@@ -202,6 +202,13 @@ class ControllerSpec:
 
 
 @dataclass(frozen=True)
+class DistributionSpec:
+    weights: str  # config | capacity | capacity_complement
+    complement_q: float | None
+    capacity_period_s: float
+
+
+@dataclass(frozen=True)
 class SimSpec:
     solver_iterations: int
     gui: bool
@@ -219,6 +226,7 @@ class Scenario:
     waypoints: tuple[WaypointSpec, ...]
     controller: ControllerSpec
     sim: SimSpec
+    distribution: DistributionSpec
     raw: dict = field(repr=False, default_factory=dict)
 
     @property
@@ -285,7 +293,19 @@ def box_inertia(mass: float, size: np.ndarray) -> np.ndarray:
     return mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
 
 
-_TOP_KEYS = {"name", "dt", "duration", "gravity", "robots_file", "object", "arms", "trajectory", "controller", "sim"}
+_TOP_KEYS = {
+    "name",
+    "dt",
+    "duration",
+    "gravity",
+    "robots_file",
+    "object",
+    "arms",
+    "trajectory",
+    "controller",
+    "sim",
+    "distribution",
+}
 
 
 def load_scenario(path: str, overrides: list[str] | None = None) -> Scenario:
@@ -325,7 +345,22 @@ def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario
         solver_iterations=as_int(_get(sim_raw, "solver_iterations", "sim", 50), "sim.solver_iterations", minimum=1),
         gui=as_bool(_get(sim_raw, "gui", "sim", False), "sim.gui"),
     )
-    return Scenario(name, path, dt, duration, gravity, obj, arms, waypoints, controller, sim, raw)
+    distribution = _parse_distribution(_get(raw, "distribution", "", {}), controller)
+    return Scenario(name, path, dt, duration, gravity, obj, arms, waypoints, controller, sim, distribution, raw)
+
+
+def _parse_distribution(d: Any, controller: ControllerSpec) -> DistributionSpec:
+    p = "distribution"
+    _check_keys(d, {"weights", "complement_q", "capacity_period_s"}, p)
+    weights = as_str(_get(d, "weights", p, "config"), f"{p}.weights", ("config", "capacity", "capacity_complement"))
+    q = _get(d, "complement_q", p, None)
+    q = None if q is None else as_float(q, f"{p}.complement_q", positive=True)
+    if weights != "config":
+        for arm, W in controller.weights.items():
+            if np.count_nonzero(W - np.diag(np.diag(W))):
+                raise ConfigError(f"controller.weights.{arm}", "capacity weighting takes diagonal factors only")
+    period = as_float(_get(d, "capacity_period_s", p, 0.05), f"{p}.capacity_period_s", positive=True)
+    return DistributionSpec(weights, q, period)
 
 
 def _parse_object(o: Any) -> ObjectSpec:

@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from coord_common.config import Scenario
+from coord_common.distribution import capacity_weights
 from coord_common.object_model import estimate_root_state, root_configuration, root_velocity_from_world
 from coord_coordinator.coordinator_law import CoordinatorOutput, coordinator_from_scenario
 
@@ -27,6 +28,12 @@ class CoordinatorCore:
         self._contacts: dict[int, dict[str, tuple[pin.SE3, np.ndarray]]] = {}
         self._object: dict[int, tuple[pin.SE3, np.ndarray]] = {}
         self.last_stamp: int | None = None
+        dist = scenario.distribution
+        self.weights_mode = dist.weights
+        self.complement_q = dist.complement_q
+        # Per-arm, per-direction structure and contact factors (section 3.2, iii-iv).
+        self.factors = np.concatenate([np.diag(scenario.controller.weights[a]) for a in self.arms])
+        self.alphas: dict[str, np.ndarray] = {}
 
     def _ready(self, ns: int) -> bool:
         got = self._contacts.get(ns, {})
@@ -41,6 +48,24 @@ class CoordinatorCore:
             raise ValueError(f"{arm}: contact odometry stamped {ns} ns is not newer than the last step computed")
         self._contacts.setdefault(ns, {})[arm] = (X, twist)
         return self._maybe_compute(ns)
+
+    def on_capacity(self, arm: str, alpha: np.ndarray) -> bool:
+        """An arm's capacities alpha (32); once every arm has sent them, P of (33)
+        becomes diag(1/alpha) (or q - alpha) times the configured factors.
+        Returns whether P changed. Ignored when weights come from the config."""
+        if self.weights_mode == "config":
+            return False
+        if arm not in self.arms:
+            raise ValueError(f"unknown arm {arm!r}")
+        if alpha.shape != (6,) or not np.all(np.isfinite(alpha)) or np.any(alpha < 0.0):
+            raise ValueError("capacity: 6 finite, non-negative values expected")
+        self.alphas[arm] = alpha
+        if len(self.alphas) < len(self.arms):
+            return False
+        form = "complement" if self.weights_mode == "capacity_complement" else "inverse"
+        alphas = [np.maximum(self.alphas[a], 1e-6) for a in self.arms]  # an exhausted direction: huge weight
+        self.law.set_weights(capacity_weights(alphas, form, self.complement_q) * self.factors)
+        return True
 
     def on_object_odom(self, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
         self._object[ns] = (X, twist)

@@ -52,10 +52,17 @@ class CoordinatorLaw:
         self.trajectory = trajectory
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
-        if P.shape not in ((6 * model.k,), (6 * model.k, 6 * model.k)):
-            raise ValueError(f"P must be {6 * model.k} (diagonal) or {6 * model.k}x{6 * model.k}, got {P.shape}")
-        self.P = P
+        self.set_weights(P)
         self.squeeze_pairs = list(squeeze_pairs or [])
+
+    def set_weights(self, P: np.ndarray) -> None:
+        """Replace P (a 6k diagonal or a 6k x 6k SPD matrix) of G_P^+ (30)."""
+        n = 6 * self.model.k
+        if P.shape not in ((n,), (n, n)):
+            raise ValueError(f"P must be {n} (diagonal) or {n}x{n}, got {P.shape}")
+        if not np.all(np.isfinite(P)) or (P.ndim == 1 and np.any(P <= 0.0)):
+            raise ValueError("P must be finite and positive definite")
+        self.P = P
 
     def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
         """a (root axes) and the world-axes error e, ed at time t."""

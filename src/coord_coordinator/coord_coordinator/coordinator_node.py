@@ -54,6 +54,11 @@ class CoordinatorNode(Node):
             self.create_subscription(
                 Odometry, topic(a, "contact_odom"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS
             )
+        if self.core.weights_mode != "config":
+            for a in self.names:
+                self.create_subscription(
+                    WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
+                )
         if source == "object_odom":
             self.create_subscription(Odometry, "/object/odom", self._on_object, CONTROL_QOS)
         self.err_pub = self.create_publisher(TwistStamped, "/coordinator/error", CONTROL_QOS)
@@ -89,6 +94,16 @@ class CoordinatorNode(Node):
                 self.get_logger().error(f"rejected /{arm}/contact_odom ({exc})")
             return
         self._publish(parsed[0], out)
+
+    def _on_capacity(self, arm: str, msg: WrenchStamped) -> None:
+        try:
+            changed = self.core.on_capacity(arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
+            if changed and self._log("weights"):
+                self.get_logger().info(f"P from capacities (diagonal): {np.round(self.core.law.P, 6).tolist()}")
+        except ValueError as exc:
+            self.rejected += 1
+            if self._log(f"capacity_{arm}"):
+                self.get_logger().error(f"rejected /{arm}/capacity ({exc})")
 
     def _on_object(self, msg: Odometry) -> None:
         parsed = self._parse("/object/odom", msg)

@@ -16,13 +16,13 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from coord_arm_module.arm_law import PostureGains, arm_torque
+from coord_arm_module.arm_law import PostureGains, arm_torques
 from coord_common.arm_model import ArmModel
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, Scenario, load_scenario
-from coord_common.distribution import null_space_projector
-from coord_common.object_model import ObjectModel, estimate_root_state, root_configuration, root_velocity_from_world
-from coord_coordinator.coordinator_law import coordinator_from_scenario
+from coord_common.distribution import capacity_alpha, null_space_projector
+from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
+from coord_coordinator.coordinator import CoordinatorCore
 from coord_sim_bridge.report import RunLog, summarize, write_outputs
 from coord_sim_bridge.sim import PyBulletCell
 
@@ -37,11 +37,13 @@ def run(
     q0 = {a: initial_joint_positions(scenario, a, arms[a]) for a in names}
     ctrl = scenario.controller
     postures = {a: PostureGains(q0[a].copy(), ctrl.posture_kp, ctrl.posture_kv, ctrl.damping) for a in names}
-    coord = coordinator_from_scenario(scenario)
+    core = CoordinatorCore(scenario)
+    coord = core.law
     if initial_offset is not None:
         coord.trajectory = coord.trajectory.moved(np.asarray(initial_offset, dtype=float))
     truth = ObjectModel.for_arms(scenario, names)
-    placements = coord.model.grasp_placements()
+    capacity_every = max(1, int(round(scenario.distribution.capacity_period_s / scenario.dt)))
+    tau_m = {a: np.zeros(arms[a].n) for a in names}
     cell = PyBulletCell(scenario, q0, gui=scenario.sim.gui)
     for a in names:
         cell.attach(a)
@@ -57,12 +59,16 @@ def run(
             for a in names:
                 q, v, _ = cell.joint_state(a)
                 arms[a].update(q, v)
-            q_o, v_o = estimate_root_state(
-                [arms[a].tool_pose for a in names], [arms[a].tool_twist for a in names], placements
-            )
-            out = coord.compute(t, q_o, v_o)
+            if k % capacity_every == 0:  # the arms' capacities (32), from the last step's tau_im
+                for a in names:
+                    core.on_capacity(a, capacity_alpha(arms[a].J, tau_m[a], arms[a].torque_limits))
+            ns = k * int(round(scenario.dt * 1e9))
+            for a in names:
+                out = core.on_contact(a, ns, arms[a].tool_pose, arms[a].tool_twist)
             for i, a in enumerate(names):
-                tau = arm_torque(arms[a], out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6], postures[a])
+                tau, tau_m[a] = arm_torques(
+                    arms[a], out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6], postures[a]
+                )
                 cell.apply_torques(a, tau)
             cycle.append(time.perf_counter() - c0)
             cell.step()
