@@ -85,3 +85,18 @@ def test_transport_tracks_the_trajectory_closely():
     assert report["rms_position_error_m"] < 1e-4
     assert report["rms_orientation_error_rad"] < 1e-3
     assert report["torque_saturation_fraction"] == 0.0
+
+
+def test_measured_load_share_follows_P_and_a_weighted_P_squeezes():
+    """Report fields of the load distribution: with P = diag(I, 3 I) the left arm
+    carries about 3/4 of the weight, measured as commanded; and the algebraic
+    F_I = 0 still squeezes the object (READING-NOTES 6), while P = I does not."""
+    _, r = run(hold_scenario("controller.squeeze=[]", "controller.weights.right=3.0"), duration=0.5)
+    assert r["load_share_commanded"][0] > 0.7
+    assert r["load_share_error_max"] < 0.01
+    np.testing.assert_allclose(r["load_share_measured"], r["load_share_commanded"], atol=0.01)
+    assert r["internal_force_measured_rms_N"] > 5.0
+    _, r_eye = run(hold_scenario("controller.squeeze=[]"), duration=0.5)
+    assert r_eye["internal_force_measured_rms_N"] < 0.1
+    np.testing.assert_allclose(r_eye["load_share_measured"], [0.5, 0.5], atol=0.01)
+    assert 0.0 < r_eye["torque_limit_margin_min"] < 1.0

@@ -14,16 +14,15 @@ import sys
 import time
 
 import numpy as np
-import pinocchio as pin
 
 from coord_arm_module.arm_law import PostureGains, arm_torques
 from coord_common.arm_model import ArmModel
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, Scenario, load_scenario
-from coord_common.distribution import capacity_alpha, null_space_projector
+from coord_common.distribution import capacity_alpha
 from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
 from coord_coordinator.coordinator import CoordinatorCore
-from coord_sim_bridge.report import RunLog, summarize, write_outputs
+from coord_sim_bridge.report import RunLog, evaluate_sample, summarize, write_outputs
 from coord_sim_bridge.sim import PyBulletCell
 
 
@@ -78,17 +77,9 @@ def run(
             truth.update(
                 root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
             )
-            P_null = null_space_projector(truth.grasp_map())
             W = np.concatenate([cell.grasp_wrench(a) for a in names])
-            log.append(
-                t + scenario.dt,
-                X.translation - d.position,
-                pin.log3(X.rotation @ d.rotation.T),
-                W,
-                out.f_s,
-                P_null @ W,
-                out.f_internal,
-            )
+            margin = min(float(np.min(1.0 - np.abs(cell.arms[a]["applied"]) / cell.arms[a]["limits"])) for a in names)
+            evaluate_sample(log, t + scenario.dt, X, truth, d, W, out.f_s, out.f_internal, margin)
             if progress and (k + 1) % max(1, n_steps // 10) == 0:
                 e = np.linalg.norm(log.pos_err[-1])
                 print(f"  t = {t + scenario.dt:6.2f} s  |e_p| = {e * 1e3:8.4f} mm", file=sys.stderr, flush=True)

@@ -13,15 +13,14 @@ import ast
 import sys
 
 import numpy as np
-import pinocchio as pin
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.task import Future
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from coord_common.distribution import null_space_projector
 from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
 from coord_common.ros_io import (
     CONTROL_QOS,
@@ -34,7 +33,7 @@ from coord_common.ros_io import (
     topic,
 )
 from coord_common.trajectory import SE3Trajectory
-from coord_sim_bridge.report import RunLog, summarize, write_outputs
+from coord_sim_bridge.report import RunLog, evaluate_sample, summarize, write_outputs
 
 COMMAND_LAG_STEPS = 2
 
@@ -75,6 +74,13 @@ class RecorderNode(Node):
             )
             self.create_subscription(WrenchStamped, topic(a, "f_s"), lambda m, a=a: self._on_fs(a, m), CONTROL_QOS)
         self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
+        # Applied torques (joint_states effort) for the torque-limit margin.
+        self._margin: dict[str, float] = {}
+        self._limits = {a: np.asarray(scn.arms[a].robot.torque_limits) for a in self.names}
+        for a in self.names:
+            self.create_subscription(
+                JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
+            )
         self.create_subscription(DiagnosticArray, "/sim/diagnostics", self._on_diag, LATCHED_QOS)
 
     # The internal-force stamp is not in the message: it follows the f_s of the same step.
@@ -88,6 +94,10 @@ class RecorderNode(Node):
         ns = getattr(self, "_last_fs_ns", None)
         if ns is not None:
             self._fi[ns] = np.asarray(m.data)
+
+    def _on_js(self, arm: str, m: JointState) -> None:
+        if len(m.effort) == len(self._limits[arm]):
+            self._margin[arm] = float(np.min(1.0 - np.abs(np.asarray(m.effort)) / self._limits[arm]))
 
     def _on_odom(self, m: Odometry) -> None:
         self._odom[stamp_ns(m.header.stamp)] = m
@@ -126,12 +136,11 @@ class RecorderNode(Node):
         self.truth.update(
             root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
         )
-        d = self.traj.sample(ns * 1e-9)
         F_cmd = np.concatenate([fs[a] for a in self.names])
         fi = self._fi.get(cmd_ns, self._fi_last)
         self._fi_last = fi
-        P = null_space_projector(self.truth.grasp_map())
-        self.log.append(ns * 1e-9, X.translation - d.position, pin.log3(X.rotation @ d.rotation.T), W, F_cmd, P @ W, fi)
+        margin = min(self._margin.values()) if len(self._margin) == self.k else np.nan
+        evaluate_sample(self.log, ns * 1e-9, X, self.truth, self.traj.sample(ns * 1e-9), W, F_cmd, fi, margin)
         for store in (self._fs, self._fi):
             for old in [k for k in store if k < cmd_ns]:
                 del store[old]

@@ -9,8 +9,10 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from coord_common.config import Scenario
+from coord_common.distribution import null_space_projector
 
 
 @dataclass
@@ -25,8 +27,23 @@ class RunLog:
     wrench_cmd: list = field(default_factory=list)  # 6k, F_s
     internal_meas: list = field(default_factory=list)  # 6k, Euclidean projection onto null(G)
     internal_cmd: list = field(default_factory=list)  # 6k, F_Ic
+    normal_force: list = field(default_factory=list)  # k, measured force along each grasp's z (into the object)
+    quasi_static: list = field(default_factory=list)  # desired acceleration ~ 0
+    torque_margin: list = field(default_factory=list)  # min over joints of 1 - |tau|/tau_max, when known
 
-    def append(self, t, pos_err, rot_err, wrench_meas, wrench_cmd, internal_meas, internal_cmd) -> None:
+    def append(
+        self,
+        t,
+        pos_err,
+        rot_err,
+        wrench_meas,
+        wrench_cmd,
+        internal_meas,
+        internal_cmd,
+        normal_force,
+        quasi_static,
+        torque_margin=np.nan,
+    ) -> None:
         self.t.append(t)
         self.pos_err.append(pos_err)
         self.rot_err.append(rot_err)
@@ -34,9 +51,56 @@ class RunLog:
         self.wrench_cmd.append(wrench_cmd)
         self.internal_meas.append(internal_meas)
         self.internal_cmd.append(internal_cmd)
+        self.normal_force.append(normal_force)
+        self.quasi_static.append(quasi_static)
+        self.torque_margin.append(torque_margin)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+QUASI_STATIC_ACC = 1e-3  # m/s^2 and rad/s^2 of the desired motion
+
+
+def evaluate_sample(
+    log: RunLog,
+    t: float,
+    X,
+    truth,
+    desired,
+    W: np.ndarray,
+    F_cmd: np.ndarray,
+    F_Ic: np.ndarray,
+    torque_margin: float = np.nan,
+) -> None:
+    """One row: `truth` is the object model already updated to the simulator's
+    state X; `desired` the trajectory sample at t; W the measured and F_cmd the
+    commanded contact wrenches (6k, on the object, grasp origins, world axes)."""
+    P = null_space_projector(truth.grasp_map())
+    normals = np.array([W[6 * i : 6 * i + 3] @ g.rotation[:, 2] for i, g in enumerate(truth.grasp_poses())])
+    quasi = bool(
+        np.linalg.norm(desired.acceleration) < QUASI_STATIC_ACC
+        and np.linalg.norm(desired.angular_acceleration) < QUASI_STATIC_ACC
+    )
+    log.append(
+        t,
+        X.translation - desired.position,
+        pin.log3(X.rotation @ desired.rotation.T),
+        W,
+        F_cmd,
+        P @ W,
+        F_Ic,
+        normals,
+        quasi,
+        torque_margin,
+    )
+
+
+def load_shares(F: np.ndarray, k: int, up: np.ndarray) -> np.ndarray:
+    """Each arm's share of the load: its contact force along `up` (against
+    gravity) over the sum of all (rows: samples; columns: arms)."""
+    lifts = np.stack([F[:, 6 * i : 6 * i + 3] @ up for i in range(k)], axis=1)
+    return lifts / lifts.sum(axis=1, keepdims=True)
 
 
 def squeeze_magnitude(F_I: np.ndarray, k: int) -> np.ndarray:
@@ -64,6 +128,19 @@ def summarize(
     er = np.linalg.norm(A["rot_err"], axis=1)
     err_int = A["internal_meas"] - A["internal_cmd"]
     sim_time = float(A["t"][-1])
+    up = -scenario.gravity / np.linalg.norm(scenario.gravity)
+    qs = A["quasi_static"].astype(bool)
+    if qs.any():
+        share_cmd = load_shares(A["wrench_cmd"][qs], k, up)
+        share_meas = load_shares(A["wrench_meas"][qs], k, up)
+        shares = {
+            "load_share_commanded": share_cmd.mean(axis=0).tolist(),
+            "load_share_measured": share_meas.mean(axis=0).tolist(),
+            "load_share_error_max": float(np.abs(share_meas - share_cmd).max()),
+        }
+    else:
+        shares = {"load_share_commanded": None, "load_share_measured": None, "load_share_error_max": None}
+    margin = A["torque_margin"]
     report = {
         "scenario": scenario.name,
         "runner": runner,
@@ -83,6 +160,11 @@ def summarize(
         "missed_steps": int(missed_steps),
         "cycle_time_us": cycle_us,
         "object_mass_scale": scenario.controller.object_mass_scale,
+        "distribution_weights": scenario.distribution.weights,
+        **shares,
+        "internal_force_measured_rms_N": float(np.sqrt(np.mean(np.sum(err_int**2, axis=1)))),
+        "grasp_normal_force_min_N": float(A["normal_force"].min()),
+        "torque_limit_margin_min": float(np.nanmin(margin)) if np.isfinite(margin).any() else None,
         "samples": n,
     }
     report.update(extra or {})
