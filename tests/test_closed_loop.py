@@ -100,3 +100,16 @@ def test_measured_load_share_follows_P_and_a_weighted_P_squeezes():
     assert r_eye["internal_force_measured_rms_N"] < 0.1
     np.testing.assert_allclose(r_eye["load_share_measured"], [0.5, 0.5], atol=0.01)
     assert 0.0 < r_eye["torque_limit_margin_min"] < 1.0
+
+
+def test_joint_space_distribution_tracks_and_changes_the_torques():
+    """(34)-(35) selectable: the same motion, other joint torques (and, being
+    weighted in joint space, a physical squeeze the Euclidean F_I = 0 does not show)."""
+    _, r_w = run(load_scenario(scenario_path("two_arm_transport"), ["controller.squeeze=[]"]), duration=2.0)
+    _, r_j = run(
+        load_scenario(scenario_path("two_arm_transport"), ["controller.squeeze=[]", "distribution.method=joint_space"]),
+        duration=2.0,
+    )
+    assert r_j["rms_position_error_m"] < 1e-4
+    assert r_j["torque_limit_margin_min"] != pytest.approx(r_w["torque_limit_margin_min"], abs=1e-4)
+    assert r_j["internal_force_measured_rms_N"] > 1.0 > r_w["internal_force_measured_rms_N"]

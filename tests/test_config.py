@@ -46,10 +46,17 @@ def test_shipped_scenarios_load():
             "trajectory.waypoints[1].time",
         ),
         ("sim.solver_iterations=0", "sim.solver_iterations"),
+        ("distribution.method=qp", "distribution.method"),
+        ("distribution.weights=capacity_complement", None),
+        ("distribution={method: joint_space, weights: capacity}", "distribution.weights"),
+        ("distribution={weights: capacity, complement_q: -1}", "distribution.complement_q"),
         ("colour=red", "colour"),
     ],
 )
 def test_bad_values_name_their_key(override, key):
+    if key is None:  # a valid value, for contrast
+        load_scenario(scenario_path("two_arm_transport"), [override])
+        return
     with pytest.raises(ConfigError) as info:
         load_scenario(scenario_path("two_arm_transport"), [override])
     assert info.value.key == key, str(info.value)

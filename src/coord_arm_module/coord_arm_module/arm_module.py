@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coord_arm_module.arm_law import PostureGains, arm_torques, hold_torque
-from coord_common.arm_model import ArmModel
+from coord_common.arm_model import ArmModel, order_joint_state
 from coord_common.config import Scenario
 from coord_common.distribution import capacity_alpha
 
@@ -54,7 +54,6 @@ class ArmModuleCore:
         self.stale_ns = int(round(stale_after_s * 1e9))
         self.hold_kp, self.hold_kv = hold_kp, hold_kv
         self.joint_names = list(self.model.joint_names)
-        self._index = {n: i for i, n in enumerate(self.joint_names)}
         self.n = self.model.n
         self.last_state_ns: int | None = None
         self.prev_state_ns: int | None = None
@@ -68,22 +67,10 @@ class ArmModuleCore:
     # ------------------------------------------------------------------ inputs
     def parse_joint_state(self, names: list[str], position, velocity) -> tuple[np.ndarray, np.ndarray]:
         """Joint order from names; lengths, names and finiteness checked."""
-        if len(position) != len(names) or len(velocity) != len(names):
-            raise InputError(f"joint_states: {len(names)} names, {len(position)} positions, {len(velocity)} velocities")
-        if list(names) == self.joint_names:
-            q, v = np.asarray(position, dtype=float), np.asarray(velocity, dtype=float)
-        else:
-            try:
-                idx = [self._index[n] for n in names]
-            except KeyError as exc:
-                raise InputError(f"joint_states: unknown joint {exc.args[0]!r}") from None
-            if sorted(idx) != list(range(self.n)):
-                raise InputError(f"joint_states: expected joints {self.joint_names}, got {list(names)}")
-            q, v = np.empty(self.n), np.empty(self.n)
-            q[idx], v[idx] = position, velocity
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise InputError("joint_states: non-finite position or velocity")
-        return q, v
+        try:
+            return order_joint_state(self.joint_names, names, position, velocity)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
 
     def on_command(self, stamp_ns: int, psi: np.ndarray, f_s: np.ndarray) -> StepResult | None:
         """Store the coordinator's output; returns a torque if a state was waiting for it."""

@@ -29,6 +29,29 @@ def load_placed_model(urdf: str, base: pin.SE3, gravity: np.ndarray | None = Non
     return model
 
 
+def order_joint_state(expected: list[str], names, position, velocity) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) in the `expected` joint order from a JointState's fields; ValueError
+    on wrong lengths, unknown or missing joints, or non-finite values."""
+    n = len(expected)
+    if len(position) != len(names) or len(velocity) != len(names):
+        raise ValueError(f"joint_states: {len(names)} names, {len(position)} positions, {len(velocity)} velocities")
+    if list(names) == list(expected):
+        q, v = np.asarray(position, dtype=float), np.asarray(velocity, dtype=float)
+    else:
+        index = {name: i for i, name in enumerate(expected)}
+        try:
+            idx = [index[name] for name in names]
+        except KeyError as exc:
+            raise ValueError(f"joint_states: unknown joint {exc.args[0]!r}") from None
+        if sorted(idx) != list(range(n)):
+            raise ValueError(f"joint_states: expected joints {list(expected)}, got {list(names)}")
+        q, v = np.empty(n), np.empty(n)
+        q[idx], v[idx] = position, velocity
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        raise ValueError("joint_states: non-finite position or velocity")
+    return q, v
+
+
 class ArmModel:
     """Kinematics and dynamics of one arm at its current state. Call
     `update(q, v)` once per cycle, then read the cached quantities."""

@@ -203,6 +203,7 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class DistributionSpec:
+    method: str  # weighted (30) | joint_space (34)-(35)
     weights: str  # config | capacity | capacity_complement
     complement_q: float | None
     capacity_period_s: float
@@ -351,7 +352,8 @@ def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario
 
 def _parse_distribution(d: Any, controller: ControllerSpec) -> DistributionSpec:
     p = "distribution"
-    _check_keys(d, {"weights", "complement_q", "capacity_period_s"}, p)
+    _check_keys(d, {"method", "weights", "complement_q", "capacity_period_s"}, p)
+    method = as_str(_get(d, "method", p, "weighted"), f"{p}.method", ("weighted", "joint_space"))
     weights = as_str(_get(d, "weights", p, "config"), f"{p}.weights", ("config", "capacity", "capacity_complement"))
     q = _get(d, "complement_q", p, None)
     q = None if q is None else as_float(q, f"{p}.complement_q", positive=True)
@@ -360,7 +362,11 @@ def _parse_distribution(d: Any, controller: ControllerSpec) -> DistributionSpec:
             if np.count_nonzero(W - np.diag(np.diag(W))):
                 raise ConfigError(f"controller.weights.{arm}", "capacity weighting takes diagonal factors only")
     period = as_float(_get(d, "capacity_period_s", p, 0.05), f"{p}.capacity_period_s", positive=True)
-    return DistributionSpec(weights, q, period)
+    if method == "joint_space" and weights != "config":
+        raise ConfigError(
+            f"{p}.weights", "joint_space weights each joint by 1/tau_max; capacity weights are for weighted"
+        )
+    return DistributionSpec(method, weights, q, period)
 
 
 def _parse_object(o: Any) -> ObjectSpec:

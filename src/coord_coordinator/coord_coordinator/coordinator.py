@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from coord_arm_module.arm_law import generalized_inverse
+from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
-from coord_common.distribution import capacity_weights
+from coord_common.distribution import block_diag, capacity_weights
 from coord_common.object_model import estimate_root_state, root_configuration, root_velocity_from_world
 from coord_coordinator.coordinator_law import CoordinatorOutput, coordinator_from_scenario
 
@@ -34,6 +36,15 @@ class CoordinatorCore:
         # Per-arm, per-direction structure and contact factors (section 3.2, iii-iv).
         self.factors = np.concatenate([np.diag(scenario.controller.weights[a]) for a in self.arms])
         self.alphas: dict[str, np.ndarray] = {}
+        # Joint-space distribution (34)-(35) needs each arm's Jacobian: the coordinator
+        # keeps its own arm models, fed from joint states (not timing-critical, memo 3.4).
+        self.method = dist.method
+        self.arm_models: dict[str, ArmModel] = {}
+        self._jsharp: dict[str, np.ndarray] = {}
+        if self.method == "joint_space":
+            self.arm_models = {a: ArmModel(scenario.arms[a], scenario.gravity) for a in self.arms}
+            self.P_joint = np.concatenate([1.0 / self.arm_models[a].torque_limits for a in self.arms])
+            self._damping = scenario.controller.damping
 
     def _ready(self, ns: int) -> bool:
         got = self._contacts.get(ns, {})
@@ -66,6 +77,16 @@ class CoordinatorCore:
         alphas = [np.maximum(self.alphas[a], 1e-6) for a in self.arms]  # an exhausted direction: huge weight
         self.law.set_weights(capacity_weights(alphas, form, self.complement_q) * self.factors)
         return True
+
+    def on_joint_state(self, arm: str, q: np.ndarray, v: np.ndarray) -> None:
+        """Joint-space distribution only: refresh that arm's J^# (34)."""
+        if self.method != "joint_space":
+            return
+        model = self.arm_models[arm]
+        model.update(q, v)
+        self._jsharp[arm] = generalized_inverse(model, self._damping)
+        if len(self._jsharp) == len(self.arms):
+            self.law.set_joint_space(block_diag([self._jsharp[a] for a in self.arms]), self.P_joint)
 
     def on_object_odom(self, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
         self._object[ns] = (X, twist)

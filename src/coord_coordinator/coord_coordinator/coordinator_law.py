@@ -16,7 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coord_common.distribution import block_diag, internal_force, squeeze_request, weighted_pinv
+from coord_common.distribution import (
+    block_diag,
+    internal_force,
+    joint_space_distribution,
+    squeeze_request,
+    weighted_pinv,
+)
 from coord_common.object_model import ObjectModel, root_acceleration_from_world, root_pose, root_world_velocity
 from coord_common.trajectory import SE3Trajectory, pose_error
 
@@ -53,6 +59,7 @@ class CoordinatorLaw:
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
         self.set_weights(P)
+        self.joint_space: tuple[np.ndarray, np.ndarray] | None = None
         self.squeeze_pairs = list(squeeze_pairs or [])
 
     def set_weights(self, P: np.ndarray) -> None:
@@ -63,6 +70,11 @@ class CoordinatorLaw:
         if not np.all(np.isfinite(P)) or (P.ndim == 1 and np.any(P <= 0.0)):
             raise ValueError("P must be finite and positive definite")
         self.P = P
+
+    def set_joint_space(self, Jsharp_m: np.ndarray, P_joint: np.ndarray) -> None:
+        """Distribute in joint-torque space (34)-(35) from now on, with the stacked
+        arms' generalized inverse J_m^# (block diagonal) and joint weights P_joint."""
+        self.joint_space = (Jsharp_m, P_joint)
 
     def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
         """a (root axes) and the world-axes error e, ed at time t."""
@@ -89,7 +101,11 @@ class CoordinatorLaw:
         G = m.grasp_map()
         psi = G.T @ a + m.grasp_drift()
         F_Ic, dropped = self.internal_force_command()
-        f_s = weighted_pinv(G, self.P) @ (m.mass_matrix() @ a + m.nonlinear_effects()) + F_Ic
+        f = m.mass_matrix() @ a + m.nonlinear_effects()
+        if self.joint_space is None:
+            f_s = weighted_pinv(G, self.P) @ f + F_Ic  # (41)
+        else:
+            f_s = joint_space_distribution(G, *self.joint_space, f) + F_Ic  # (34)-(35)
         return CoordinatorOutput(psi, f_s, e, ed, a, F_Ic, dropped)
 
 

@@ -14,8 +14,10 @@ import numpy as np
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from coord_common.arm_model import order_joint_state
 from coord_common.ros_io import (
     CONTROL_QOS,
     WORLD_FRAME,
@@ -58,6 +60,11 @@ class CoordinatorNode(Node):
             for a in self.names:
                 self.create_subscription(
                     WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
+                )
+        if self.core.method == "joint_space":
+            for a in self.names:
+                self.create_subscription(
+                    JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
                 )
         if source == "object_odom":
             self.create_subscription(Odometry, "/object/odom", self._on_object, CONTROL_QOS)
@@ -104,6 +111,16 @@ class CoordinatorNode(Node):
             self.rejected += 1
             if self._log(f"capacity_{arm}"):
                 self.get_logger().error(f"rejected /{arm}/capacity ({exc})")
+
+    def _on_js(self, arm: str, msg: JointState) -> None:
+        try:
+            q, v = order_joint_state(self.core.arm_models[arm].joint_names, msg.name, msg.position, msg.velocity)
+        except ValueError as exc:
+            self.rejected += 1
+            if self._log(f"js_{arm}"):
+                self.get_logger().error(f"rejected /{arm}/joint_states ({exc})")
+            return
+        self.core.on_joint_state(arm, q, v)
 
     def _on_object(self, msg: Odometry) -> None:
         parsed = self._parse("/object/odom", msg)

@@ -58,6 +58,7 @@ def run(
             for a in names:
                 q, v, _ = cell.joint_state(a)
                 arms[a].update(q, v)
+                core.on_joint_state(a, q, v)
             if k % capacity_every == 0:  # the arms' capacities (32), from the last step's tau_im
                 for a in names:
                     core.on_capacity(a, capacity_alpha(arms[a].J, tau_m[a], arms[a].torque_limits))
