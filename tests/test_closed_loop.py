@@ -113,3 +113,16 @@ def test_joint_space_distribution_tracks_and_changes_the_torques():
     assert r_j["rms_position_error_m"] < 1e-4
     assert r_j["torque_limit_margin_min"] != pytest.approx(r_w["torque_limit_margin_min"], abs=1e-4)
     assert r_j["internal_force_measured_rms_N"] > 1.0 > r_w["internal_force_measured_rms_N"]
+
+
+def test_squeeze_margin_keeps_every_contact_in_compression():
+    """Memo 3.3, solution (3): a feed-forward margin of the path's peak inertial
+    force keeps the measured normal force at each grasp positive."""
+    tiny = "controller.squeeze=[{between: [left, right], force: 0.01}]"
+    _, r0 = run(load_scenario(scenario_path("two_arm_transport"), [tiny]), duration=3.5)
+    _, r1 = run(
+        load_scenario(scenario_path("two_arm_transport"), [tiny, "controller.squeeze_margin=1.0"]), duration=3.5
+    )
+    assert r0["grasp_normal_force_min_N"] < 0.0  # pulled on during the accelerations
+    assert r1["grasp_normal_force_min_N"] > 1.0
+    assert r1["internal_force_commanded_N"] == pytest.approx(0.01 + 4.0 * 0.5131, rel=0.01)

@@ -196,6 +196,7 @@ class ControllerSpec:
     weights: dict[str, np.ndarray]  # per arm 6x6 SPD block of P
     squeeze: tuple[SqueezeSpec, ...]
     object_mass_scale: float
+    squeeze_margin: float  # x (peak inertial force of the path) added to every squeeze, memo 3.3 (3)
     posture_kp: float
     posture_kv: float
     damping: float
@@ -438,7 +439,21 @@ def _parse_trajectory(t: Any, duration: float) -> tuple[WaypointSpec, ...]:
 
 def _parse_controller(c: Any, arms: dict[str, ArmSpec]) -> ControllerSpec:
     p = "controller"
-    _check_keys(c, {"kp", "kv", "weights", "squeeze", "object_mass_scale", "posture_kp", "posture_kv", "damping"}, p)
+    _check_keys(
+        c,
+        {
+            "kp",
+            "kv",
+            "weights",
+            "squeeze",
+            "squeeze_margin",
+            "object_mass_scale",
+            "posture_kp",
+            "posture_kv",
+            "damping",
+        },
+        p,
+    )
     weights_raw = _get(c, "weights", p, {})
     _check_keys(weights_raw, set(arms), "controller.weights")
     weights = {a: as_spd(weights_raw.get(a, 1.0), 6, f"controller.weights.{a}") for a in arms}
@@ -461,6 +476,7 @@ def _parse_controller(c: Any, arms: dict[str, ArmSpec]) -> ControllerSpec:
         kv=as_gain(_get(c, "kv", p, 40.0), 6, "controller.kv"),
         weights=weights,
         squeeze=tuple(squeeze),
+        squeeze_margin=as_float(_get(c, "squeeze_margin", p, 0.0), "controller.squeeze_margin", nonneg=True),
         object_mass_scale=as_float(_get(c, "object_mass_scale", p, 1.0), "controller.object_mass_scale", positive=True),
         posture_kp=as_float(_get(c, "posture_kp", p, 25.0), "controller.posture_kp", nonneg=True),
         posture_kv=as_float(_get(c, "posture_kv", p, 10.0), "controller.posture_kv", nonneg=True),

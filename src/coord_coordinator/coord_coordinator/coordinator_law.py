@@ -109,6 +109,13 @@ class CoordinatorLaw:
         return CoordinatorOutput(psi, f_s, e, ed, a, F_Ic, dropped)
 
 
+def peak_inertial_force(trajectory: SE3Trajectory, mass: float, dt: float) -> float:
+    """max_t m |xdd_d(t)| along the path: the feed-forward squeeze margin of
+    memo section 3.3, solution (3), so contacts stay in compression."""
+    n = int(np.ceil(trajectory.end_time / dt)) + 1
+    return mass * max(np.linalg.norm(trajectory.sample(i * dt).acceleration) for i in range(n))
+
+
 def weight_matrix(weights: dict[str, np.ndarray], arm_names: list[str]) -> np.ndarray:
     """P for the grasping arms, in their order: block-diagonal of each arm's
     6x6 weight (diagonal blocks give the memo's (31))."""
@@ -121,14 +128,19 @@ def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> C
     ctrl = scenario.controller
     model = ObjectModel.for_arms(scenario, names, ctrl.object_mass_scale)
     index = {a: i for i, a in enumerate(names)}
+    trajectory = SE3Trajectory.from_waypoints(scenario.waypoints)
+    margin = 0.0
+    if ctrl.squeeze_margin > 0.0:
+        mass = scenario.object.mass * ctrl.object_mass_scale
+        margin = ctrl.squeeze_margin * peak_inertial_force(trajectory, mass, scenario.dt)
     pairs = [
-        (index[s.between[0]], index[s.between[1]], s.force)
+        (index[s.between[0]], index[s.between[1]], s.force + np.sign(s.force) * margin)
         for s in ctrl.squeeze
         if s.between[0] in index and s.between[1] in index
     ]
     return CoordinatorLaw(
         model,
-        SE3Trajectory.from_waypoints(scenario.waypoints),
+        trajectory,
         ctrl.kp,
         ctrl.kv,
         weight_matrix(ctrl.weights, names),
