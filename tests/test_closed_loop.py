@@ -126,3 +126,18 @@ def test_squeeze_margin_keeps_every_contact_in_compression():
     assert r0["grasp_normal_force_min_N"] < 0.0  # pulled on during the accelerations
     assert r1["grasp_normal_force_min_N"] > 1.0
     assert r1["internal_force_commanded_N"] == pytest.approx(0.01 + 4.0 * 0.5131, rel=0.01)
+
+
+def test_capacity_weights_spare_the_weaker_arm():
+    """three_arm_load_sharing: with an even split (P = I) the UR5e saturates; with
+    P from the arms' capacities (32)-(33) it carries less and nothing saturates."""
+    path = scenario_path("three_arm_load_sharing")
+    # Through the sideways carry, where the UR5e reaches furthest (seen: even split
+    # saturates 5 % of arm-steps by 4.5 s; capacity weights keep a 24 % margin).
+    _, even = run(load_scenario(path), duration=4.5)
+    _, cap = run(load_scenario(path, ["distribution.weights=capacity"]), duration=4.5)
+    assert even["torque_saturation_fraction"] > 0.0
+    assert cap["torque_saturation_fraction"] == 0.0 and cap["torque_limit_margin_min"] > 0.1
+    assert cap["load_share_measured"][2] < 0.25 < even["load_share_measured"][2]
+    assert cap["load_share_error_max"] < 0.02
+    assert cap["rms_position_error_m"] < 1e-4
