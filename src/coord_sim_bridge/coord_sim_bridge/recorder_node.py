@@ -36,6 +36,7 @@ from coord_common.trajectory import SE3Trajectory
 from coord_sim_bridge.report import RunLog, evaluate_sample, summarize, write_outputs
 
 COMMAND_LAG_STEPS = 2
+GIVE_UP_STEPS = 50
 
 
 class RecorderNode(Node):
@@ -67,13 +68,19 @@ class RecorderNode(Node):
         self.done = False
         self.finished = Future()
         self.report: dict | None = None
-        self.create_subscription(Odometry, "/object/odom_truth", self._on_odom, CONTROL_QOS)
+        self._odom_sub = None  # last: the bridge waits for this subscriber before stepping
+        self._inputs = []
         for a in self.names:
             self.create_subscription(
                 WrenchStamped, topic(a, "grasp_wrench_truth"), lambda m, a=a: self._on_wrench(a, m), CONTROL_QOS
             )
-            self.create_subscription(WrenchStamped, topic(a, "f_s"), lambda m, a=a: self._on_fs(a, m), CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
+            self._inputs.append(
+                self.create_subscription(WrenchStamped, topic(a, "f_s"), lambda m, a=a: self._on_fs(a, m), CONTROL_QOS)
+            )
+        self._inputs.append(
+            self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
+        )
+        self._ready_timer = self.create_timer(0.02, self._subscribe_truth_when_ready)
         # Applied torques (joint_states effort) for the torque-limit margin.
         self._margin: dict[str, float] = {}
         self._limits = {a: np.asarray(scn.arms[a].robot.torque_limits) for a in self.names}
@@ -94,6 +101,13 @@ class RecorderNode(Node):
         ns = getattr(self, "_last_fs_ns", None)
         if ns is not None:
             self._fi[ns] = np.asarray(m.data)
+
+    def _subscribe_truth_when_ready(self) -> None:
+        """Only once the coordinator's outputs are matched, so no early command is
+        lost (runs stay comparable sample for sample)."""
+        if self._odom_sub is None and all(sub.get_publisher_count() >= 1 for sub in self._inputs):
+            self._odom_sub = self.create_subscription(Odometry, "/object/odom_truth", self._on_odom, CONTROL_QOS)
+            self._ready_timer.cancel()
 
     def _on_js(self, arm: str, m: JointState) -> None:
         if len(m.effort) == len(self._limits[arm]):
@@ -120,8 +134,10 @@ class RecorderNode(Node):
                 break
             cmd_ns = ns - COMMAND_LAG_STEPS * self.dt_ns
             if cmd_ns >= 0 and self._command_for(ns) is None:
-                if not (self._fs and max(self._fs) > cmd_ns):
-                    break  # wait for it; a newer one in hand means it will never come
+                # Wait for it: topics cross in flight, so only a command well past it
+                # (GIVE_UP_STEPS newer) means this one will never come.
+                if not (self._fs and max(self._fs) > cmd_ns + GIVE_UP_STEPS * self.dt_ns):
+                    break
             self._evaluate(ns, self._odom.pop(ns), self._wrench.pop(ns), self._command_for(ns), cmd_ns)
         if self._odom == {} and self._last_ns >= self.final_ns:
             self._maybe_finish()
