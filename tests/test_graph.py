@@ -39,7 +39,7 @@ def test_in_process_transport_tracks_and_squeezes(in_process_run):
     assert r["rms_orientation_error_rad"] < 1e-3
     assert abs(r["internal_force_measured_N"] - 20.0) < 0.2  # within 1 %
     assert r["torque_saturation_fraction"] == 0.0
-    for f in ("report.json", "timeseries.csv", "tracking.png"):
+    for f in ("report.json", "timeseries.csv", "tracking.png", "distribution.png"):
         assert (out / f).stat().st_size > 0
 
 

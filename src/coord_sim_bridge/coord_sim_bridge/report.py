@@ -190,6 +190,39 @@ def write_outputs(out_dir: str, log: RunLog, report: dict, scenario: Scenario) -
         os.path.join(out_dir, "timeseries.csv"), np.hstack(rows), delimiter=",", header=",".join(cols), comments=""
     )
     plot_tracking(os.path.join(out_dir, "tracking.png"), A, scenario, report)
+    plot_distribution(os.path.join(out_dir, "distribution.png"), A, scenario)
+
+
+def plot_distribution(path: str, A: dict, scenario: Scenario) -> None:
+    """Load share per arm against time (measured, commanded), and the internal
+    force (Euclidean projection onto null(G)), measured against commanded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = scenario.arm_names
+    k = len(names)
+    up = -scenario.gravity / np.linalg.norm(scenario.gravity)
+    t = A["t"]
+    share_m = load_shares(A["wrench_meas"], k, up)
+    share_c = load_shares(A["wrench_cmd"], k, up)
+    fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for i, a in enumerate(names):
+        line = ax[0].plot(t, share_m[:, i], label=f"{a} measured")[0]
+        ax[0].plot(t, share_c[:, i], "--", color=line.get_color(), label=f"{a} commanded")
+    ax[0].set_ylabel("load share")
+    ax[0].set_title(f"{scenario.name}: P from {scenario.distribution.weights}, {scenario.distribution.method}")
+    ax[1].plot(t, squeeze_magnitude(A["internal_meas"], k), label="internal force, measured")
+    ax[1].plot(t, squeeze_magnitude(A["internal_cmd"], k), "--", label="F_Ic, commanded")
+    ax[1].set_ylabel("internal force [N]")
+    ax[1].set_xlabel("time [s]")
+    for x in ax:
+        x.grid(True, alpha=0.3)
+        x.legend(loc="upper right", fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def plot_tracking(path: str, A: dict, scenario: Scenario, report: dict) -> None:
