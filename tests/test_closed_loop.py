@@ -141,3 +141,12 @@ def test_capacity_weights_spare_the_weaker_arm():
     assert cap["load_share_measured"][2] < 0.25 < even["load_share_measured"][2]
     assert cap["load_share_error_max"] < 0.02
     assert cap["rms_position_error_m"] < 1e-4
+
+
+def test_torque_limited_qp_keeps_every_joint_inside_its_limits():
+    """distribution.method=qp (quadprog): min F^T P F with the joint limits as
+    constraints; where the even split saturates the UR5e, the QP does not."""
+    _, r = run(load_scenario(scenario_path("three_arm_load_sharing"), ["distribution.method=qp"]), duration=4.5)
+    assert r["torque_saturation_fraction"] == 0.0
+    assert r["torque_limit_margin_min"] >= 0.04  # the QP's 5 % headroom, less rounding
+    assert r["rms_position_error_m"] < 1e-4

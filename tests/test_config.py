@@ -46,7 +46,7 @@ def test_shipped_scenarios_load():
             "trajectory.waypoints[1].time",
         ),
         ("sim.solver_iterations=0", "sim.solver_iterations"),
-        ("distribution.method=qp", "distribution.method"),
+        ("distribution.method=lp", "distribution.method"),
         ("distribution.weights=capacity_complement", None),
         ("distribution={method: joint_space, weights: capacity}", "distribution.weights"),
         ("distribution={weights: capacity, complement_q: -1}", "distribution.complement_q"),

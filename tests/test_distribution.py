@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from coord_common.config import ObjectSpec, PoseSpec, box_inertia
 from coord_common.distribution import (
+    InfeasibleDistribution,
     block_diag,
     capacity_alpha,
     capacity_weights,
@@ -18,6 +19,7 @@ from coord_common.distribution import (
     joint_space_distribution,
     null_space_projector,
     squeeze_request,
+    torque_limited_distribution,
     weighted_pinv,
 )
 from coord_common.object_model import ObjectModel
@@ -155,3 +157,22 @@ def test_joint_space_distribution_realizes_f_and_minimizes_joint_effort():
     for _ in range(10):
         other = tau + N @ rng.normal(size=12)
         assert other @ (P * other) >= tau @ (P * tau) - 1e-9
+
+
+def test_torque_limited_distribution_respects_limits_and_is_optimal_when_slack():
+    model, rng = random_grasp_map(5, 2)
+    G = model.grasp_map()
+    P = np.ones(12)
+    f = np.array([0.0, 0.0, 200.0, 0.0, 0.0, 0.0])
+    J = [rng.normal(size=(6, 7)) * 0.3 for _ in range(2)]
+    tau_m = [rng.normal(size=7) * 5 for _ in range(2)]
+    loose = [np.full(7, 1e4)] * 2
+    F = torque_limited_distribution(G, P, f, J, tau_m, loose)
+    np.testing.assert_allclose(F, weighted_pinv(G, P) @ f, atol=1e-6)  # limits slack: the memo's optimum
+    tau_even = [J[i].T @ F[6 * i : 6 * i + 6] + tau_m[i] for i in range(2)]
+    tight = [np.full(7, 1e4), np.abs(tau_even[1]).max() * 0.7 * np.ones(7)]  # arm 1 cannot take its even share
+    F2 = torque_limited_distribution(G, P, f, J, tau_m, tight)
+    np.testing.assert_allclose(G @ F2, f, atol=1e-6)
+    assert np.all(np.abs(J[1].T @ F2[6:] + tau_m[1]) <= tight[1] + 1e-6)
+    with pytest.raises(InfeasibleDistribution):
+        torque_limited_distribution(G, P, f, J, tau_m, [np.full(7, 1e-3)] * 2)

@@ -204,7 +204,7 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class DistributionSpec:
-    method: str  # weighted (30) | joint_space (34)-(35)
+    method: str  # weighted (30) | joint_space (34)-(35) | qp (torque limits enforced)
     weights: str  # config | capacity | capacity_complement
     complement_q: float | None
     capacity_period_s: float
@@ -354,7 +354,7 @@ def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario
 def _parse_distribution(d: Any, controller: ControllerSpec) -> DistributionSpec:
     p = "distribution"
     _check_keys(d, {"method", "weights", "complement_q", "capacity_period_s"}, p)
-    method = as_str(_get(d, "method", p, "weighted"), f"{p}.method", ("weighted", "joint_space"))
+    method = as_str(_get(d, "method", p, "weighted"), f"{p}.method", ("weighted", "joint_space", "qp"))
     weights = as_str(_get(d, "weights", p, "config"), f"{p}.weights", ("config", "capacity", "capacity_complement"))
     q = _get(d, "complement_q", p, None)
     q = None if q is None else as_float(q, f"{p}.complement_q", positive=True)

@@ -114,3 +114,42 @@ def joint_space_distribution(G: np.ndarray, Jsharp_m: np.ndarray, P_joint: np.nd
     A = G @ Jsharp_m.T
     tau_o = weighted_pinv(A, P_joint) @ f
     return Jsharp_m.T @ tau_o
+
+
+class InfeasibleDistribution(ValueError):
+    """No contact wrenches realize f within the joint torque limits."""
+
+
+def torque_limited_distribution(
+    G: np.ndarray,
+    P: np.ndarray,
+    f: np.ndarray,
+    jacobians: list[np.ndarray],
+    tau_m: list[np.ndarray],
+    tau_max: list[np.ndarray],
+    F_Ic: np.ndarray | None = None,
+) -> np.ndarray:
+    """The memo's cost with the limits enforced exactly (beyond the memo):
+
+        min F^T P F  s.t.  G F = f,  |J_i^T (F_i + F_Ic,i) + tau_im| <= tau_max,i  for every arm i,
+
+    solved with quadprog. Returns F (without F_Ic); raises InfeasibleDistribution."""
+    import quadprog
+
+    k = len(jacobians)
+    n = 6 * k
+    F_Ic = np.zeros(n) if F_Ic is None else F_Ic
+    H = 2.0 * (np.diag(P) if P.ndim == 1 else 0.5 * (P + P.T))
+    rows, bounds = [G], [f]
+    for i, (J, tm, tmax) in enumerate(zip(jacobians, tau_m, tau_max)):
+        Ai = np.zeros((J.shape[1], n))
+        Ai[:, 6 * i : 6 * i + 6] = J.T
+        base = tm + J.T @ F_Ic[6 * i : 6 * i + 6]
+        rows += [-Ai, Ai]  # -J^T F >= base - tau_max  and  J^T F >= -tau_max - base
+        bounds += [base - tmax, -tmax - base]
+    C = np.vstack(rows).T
+    b = np.concatenate(bounds)
+    try:
+        return quadprog.solve_qp(H, np.zeros(n), C, b, G.shape[0])[0]
+    except ValueError as exc:  # quadprog: "constraints are inconsistent, no solution"
+        raise InfeasibleDistribution(str(exc)) from None

@@ -13,9 +13,20 @@ import pinocchio as pin
 from coord_arm_module.arm_law import generalized_inverse
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
-from coord_common.distribution import block_diag, capacity_weights
+from coord_common.distribution import (
+    InfeasibleDistribution,
+    block_diag,
+    capacity_weights,
+    torque_limited_distribution,
+    weighted_pinv,
+)
 from coord_common.object_model import estimate_root_state, root_configuration, root_velocity_from_world
 from coord_coordinator.coordinator_law import CoordinatorOutput, coordinator_from_scenario
+
+# The QP keeps this fraction of each limit: its tau_im prediction leaves out the
+# 7-joint posture term, and a torque on the limit itself is clipped by rounding
+# (seen on three_arm_load_sharing: 2.3 % of arm-steps counted saturated at 1.0, none at 0.95).
+QP_HEADROOM = 0.95
 
 
 class CoordinatorCore:
@@ -41,10 +52,11 @@ class CoordinatorCore:
         self.method = dist.method
         self.arm_models: dict[str, ArmModel] = {}
         self._jsharp: dict[str, np.ndarray] = {}
-        if self.method == "joint_space":
+        if self.method in ("joint_space", "qp"):
             self.arm_models = {a: ArmModel(scenario.arms[a], scenario.gravity) for a in self.arms}
             self.P_joint = np.concatenate([1.0 / self.arm_models[a].torque_limits for a in self.arms])
             self._damping = scenario.controller.damping
+        self.qp_fallbacks = 0
 
     def _ready(self, ns: int) -> bool:
         got = self._contacts.get(ns, {})
@@ -79,14 +91,35 @@ class CoordinatorCore:
         return True
 
     def on_joint_state(self, arm: str, q: np.ndarray, v: np.ndarray) -> None:
-        """Joint-space distribution only: refresh that arm's J^# (34)."""
-        if self.method != "joint_space":
+        """Joint-space and torque-limited distributions only: refresh that arm's
+        model (J, J^#, M, N; not timing-critical, memo 3.4)."""
+        if self.method not in ("joint_space", "qp"):
             return
         model = self.arm_models[arm]
         model.update(q, v)
         self._jsharp[arm] = generalized_inverse(model, self._damping)
-        if len(self._jsharp) == len(self.arms):
+        if len(self._jsharp) < len(self.arms):
+            return
+        if self.method == "joint_space":
             self.law.set_joint_space(block_diag([self._jsharp[a] for a in self.arms]), self.P_joint)
+        elif self.law.distributor is None:
+            self.law.distributor = self._torque_limited
+
+    def _torque_limited(self, G, f, psi, F_Ic):
+        """min F^T P F within the joint torque limits; tau_im = M J^#(psi - Jd qd) + N
+        is each arm's own part, predicted from psi (the posture term left out)."""
+        models = [self.arm_models[a] for a in self.arms]
+        tau_m = [
+            m.M @ (self._jsharp[a] @ (psi[6 * i : 6 * i + 6] - m.Jdot_qdot)) + m.N
+            for i, (a, m) in enumerate(zip(self.arms, models))
+        ]
+        try:
+            return torque_limited_distribution(
+                G, self.law.P, f, [m.J for m in models], tau_m, [QP_HEADROOM * m.torque_limits for m in models], F_Ic
+            )
+        except InfeasibleDistribution:
+            self.qp_fallbacks += 1  # no admissible split: the memo's, clipped by the arms
+            return weighted_pinv(G, self.law.P) @ f
 
     def on_object_odom(self, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
         self._object[ns] = (X, twist)

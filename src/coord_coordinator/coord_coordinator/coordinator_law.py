@@ -59,7 +59,8 @@ class CoordinatorLaw:
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
         self.set_weights(P)
-        self.joint_space: tuple[np.ndarray, np.ndarray] | None = None
+        # Replaces G_P^+ f when set: (G, f, psi, F_Ic) -> F (joint-space or torque-limited).
+        self.distributor = None
         self.squeeze_pairs = list(squeeze_pairs or [])
 
     def set_weights(self, P: np.ndarray) -> None:
@@ -74,7 +75,7 @@ class CoordinatorLaw:
     def set_joint_space(self, Jsharp_m: np.ndarray, P_joint: np.ndarray) -> None:
         """Distribute in joint-torque space (34)-(35) from now on, with the stacked
         arms' generalized inverse J_m^# (block diagonal) and joint weights P_joint."""
-        self.joint_space = (Jsharp_m, P_joint)
+        self.distributor = lambda G, f, psi, F_Ic: joint_space_distribution(G, Jsharp_m, P_joint, f)
 
     def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
         """a (root axes) and the world-axes error e, ed at time t."""
@@ -102,10 +103,10 @@ class CoordinatorLaw:
         psi = G.T @ a + m.grasp_drift()
         F_Ic, dropped = self.internal_force_command()
         f = m.mass_matrix() @ a + m.nonlinear_effects()
-        if self.joint_space is None:
+        if self.distributor is None:
             f_s = weighted_pinv(G, self.P) @ f + F_Ic  # (41)
         else:
-            f_s = joint_space_distribution(G, *self.joint_space, f) + F_Ic  # (34)-(35)
+            f_s = self.distributor(G, f, psi, F_Ic) + F_Ic
         return CoordinatorOutput(psi, f_s, e, ed, a, F_Ic, dropped)
 
 

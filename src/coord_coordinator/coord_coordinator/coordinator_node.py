@@ -61,7 +61,7 @@ class CoordinatorNode(Node):
                 self.create_subscription(
                     WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
                 )
-        if self.core.method == "joint_space":
+        if self.core.method in ("joint_space", "qp"):
             for a in self.names:
                 self.create_subscription(
                     JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
