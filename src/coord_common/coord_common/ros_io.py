@@ -30,10 +30,11 @@ from coord_common.config import ConfigError, Scenario, load_scenario
 
 WORLD_FRAME = "world"
 
-# Reliable and shallow: lockstep must not lose a message, and old ones are useless.
+# Reliable, and deep enough that a subscriber lagging under load (the recorder on
+# 2 busy cores) loses nothing: with depth 10 it sometimes dropped a sample.
 CONTROL_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=200,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
