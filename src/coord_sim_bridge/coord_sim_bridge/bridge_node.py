@@ -106,6 +106,7 @@ class SimBridgeNode(Node):
         self._clock_msg = Clock()
 
         self.missed_steps = 0
+        self.min_margin = 1.0
         self.rejected_commands = 0
         self.cycle_s: list[float] = []
         self._t_pub = 0.0
@@ -212,6 +213,7 @@ class SimBridgeNode(Node):
         for a in self.names:
             self.cell.apply_torques(a, self.last_cmd[a])
         self.cell.step()
+        self.min_margin = min(self.min_margin, self.cell.torque_margin())  # evaluation only
         self.k += 1
         self.received.clear()
         if self.k >= self.n_steps:
@@ -241,6 +243,7 @@ class SimBridgeNode(Node):
             "rejected_commands": self.rejected_commands,
             "saturated_steps": sum(self.cell.arms[a]["saturated_steps"] for a in self.names),
             "nonfinite_commands": self.cell.nonfinite_commands,
+            "torque_limit_margin_min": self.min_margin,
             "wall_time_s": wall,
             "done": self.done,
             "cycle_median_us": float(np.median(cyc) * 1e6),

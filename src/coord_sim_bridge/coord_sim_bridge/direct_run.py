@@ -79,7 +79,7 @@ def run(
                 root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
             )
             W = np.concatenate([cell.grasp_wrench(a) for a in names])
-            margin = min(float(np.min(1.0 - np.abs(cell.arms[a]["applied"]) / cell.arms[a]["limits"])) for a in names)
+            margin = cell.torque_margin()
             evaluate_sample(log, t + scenario.dt, X, truth, d, W, out.f_s, out.f_internal, margin)
             if progress and (k + 1) % max(1, n_steps // 10) == 0:
                 e = np.linalg.norm(log.pos_err[-1])

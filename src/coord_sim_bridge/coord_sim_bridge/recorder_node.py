@@ -18,7 +18,6 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.task import Future
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
@@ -81,13 +80,6 @@ class RecorderNode(Node):
             self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
         )
         self._ready_timer = self.create_timer(0.02, self._subscribe_truth_when_ready)
-        # Applied torques (joint_states effort) for the torque-limit margin.
-        self._margin: dict[str, float] = {}
-        self._limits = {a: np.asarray(scn.arms[a].robot.torque_limits) for a in self.names}
-        for a in self.names:
-            self.create_subscription(
-                JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
-            )
         self.create_subscription(DiagnosticArray, "/sim/diagnostics", self._on_diag, LATCHED_QOS)
 
     # The internal-force stamp is not in the message: it follows the f_s of the same step.
@@ -108,10 +100,6 @@ class RecorderNode(Node):
         if self._odom_sub is None and all(sub.get_publisher_count() >= 1 for sub in self._inputs):
             self._odom_sub = self.create_subscription(Odometry, "/object/odom_truth", self._on_odom, CONTROL_QOS)
             self._ready_timer.cancel()
-
-    def _on_js(self, arm: str, m: JointState) -> None:
-        if len(m.effort) == len(self._limits[arm]):
-            self._margin[arm] = float(np.min(1.0 - np.abs(np.asarray(m.effort)) / self._limits[arm]))
 
     def _on_odom(self, m: Odometry) -> None:
         self._odom[stamp_ns(m.header.stamp)] = m
@@ -155,8 +143,7 @@ class RecorderNode(Node):
         F_cmd = np.concatenate([fs[a] for a in self.names])
         fi = self._fi.get(cmd_ns, self._fi_last)
         self._fi_last = fi
-        margin = min(self._margin.values()) if len(self._margin) == self.k else np.nan
-        evaluate_sample(self.log, ns * 1e-9, X, self.truth, self.traj.sample(ns * 1e-9), W, F_cmd, fi, margin)
+        evaluate_sample(self.log, ns * 1e-9, X, self.truth, self.traj.sample(ns * 1e-9), W, F_cmd, fi)
         for store in (self._fs, self._fi):
             for old in [k for k in store if k < cmd_ns]:
                 del store[old]
@@ -179,7 +166,11 @@ class RecorderNode(Node):
             d["saturated_steps"],
             d["missed_steps"],
             {"median": d["cycle_median_us"], "p99": d["cycle_p99_us"]},
-            {"rejected_commands": d["rejected_commands"], "steps": d["steps"]},
+            {
+                "rejected_commands": d["rejected_commands"],
+                "steps": d["steps"],
+                "torque_limit_margin_min": d["torque_limit_margin_min"],
+            },
         )
         write_outputs(self.out_dir, self.log, self.report, self.scenario)
         self.get_logger().info(f"report written to {self.out_dir}")

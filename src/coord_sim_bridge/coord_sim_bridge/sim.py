@@ -224,6 +224,10 @@ class PyBulletCell:
         )
         return saturated
 
+    def torque_margin(self) -> float:
+        """min over arms and joints of 1 - |tau|/tau_max for the torques applied now."""
+        return min(float(np.min(1.0 - np.abs(a["applied"]) / a["limits"])) for a in self.arms.values())
+
     def step(self) -> None:
         """Advance dt. Torque commands last one step: set them again before each."""
         p.stepSimulation(physicsClientId=self.client)
