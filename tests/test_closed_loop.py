@@ -149,4 +149,5 @@ def test_torque_limited_qp_keeps_every_joint_inside_its_limits():
     _, r = run(load_scenario(scenario_path("three_arm_load_sharing"), ["distribution.method=qp"]), duration=4.5)
     assert r["torque_saturation_fraction"] == 0.0
     assert r["torque_limit_margin_min"] >= 0.04  # the QP's 5 % headroom, less rounding
+    assert r["distribution_method"] == "qp"
     assert r["rms_position_error_m"] < 1e-4

@@ -160,6 +160,7 @@ def summarize(
         "missed_steps": int(missed_steps),
         "cycle_time_us": cycle_us,
         "object_mass_scale": scenario.controller.object_mass_scale,
+        "distribution_method": scenario.distribution.method,
         "distribution_weights": scenario.distribution.weights,
         **shares,
         "internal_force_measured_rms_N": float(np.sqrt(np.mean(np.sum(err_int**2, axis=1)))),
