@@ -139,7 +139,7 @@ def test_capacity_weights_spare_the_weaker_arm():
     assert even["torque_saturation_fraction"] > 0.0
     assert cap["torque_saturation_fraction"] == 0.0 and cap["torque_limit_margin_min"] > 0.1
     assert cap["load_share_measured"][2] < 0.25 < even["load_share_measured"][2]
-    assert cap["load_share_error_max"] < 0.02
+    assert cap["load_share_error_max"] < 0.01
     assert cap["rms_position_error_m"] < 1e-4
 
 

@@ -59,7 +59,7 @@ class RunLog:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
-QUASI_STATIC_ACC = 1e-3  # m/s^2 and rad/s^2 of the desired motion
+QUASI_STATIC = 1e-3  # m/s, rad/s, m/s^2, rad/s^2 of the desired motion
 
 
 def evaluate_sample(
@@ -78,9 +78,16 @@ def evaluate_sample(
     commanded contact wrenches (6k, on the object, grasp origins, world axes)."""
     P = null_space_projector(truth.grasp_map())
     normals = np.array([W[6 * i : 6 * i + 3] @ g.rotation[:, 2] for i, g in enumerate(truth.grasp_poses())])
+    # Quasi-static: the desired motion at rest (a mid-segment zero of the acceleration
+    # is not: the load is changing fastest there).
     quasi = bool(
-        np.linalg.norm(desired.acceleration) < QUASI_STATIC_ACC
-        and np.linalg.norm(desired.angular_acceleration) < QUASI_STATIC_ACC
+        max(
+            np.linalg.norm(desired.acceleration),
+            np.linalg.norm(desired.angular_acceleration),
+            np.linalg.norm(desired.velocity),
+            np.linalg.norm(desired.angular_velocity),
+        )
+        < QUASI_STATIC
     )
     log.append(
         t,
@@ -129,7 +136,8 @@ def summarize(
     err_int = A["internal_meas"] - A["internal_cmd"]
     sim_time = float(A["t"][-1])
     up = -scenario.gravity / np.linalg.norm(scenario.gravity)
-    qs = A["quasi_static"].astype(bool)
+    # The first steps are left out: the constraint solver settles there (seen: 0.011 at t = dt).
+    qs = A["quasi_static"].astype(bool) & (A["t"] > 10 * scenario.dt)
     if qs.any():
         share_cmd = load_shares(A["wrench_cmd"][qs], k, up)
         share_meas = load_shares(A["wrench_meas"][qs], k, up)
