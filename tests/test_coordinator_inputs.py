@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 from geometry_msgs.msg import Pose
 
-from coord_common.cell import initial_grasp_pose
+from coord_common.cell import initial_grasp_pose, initial_joint_positions
 from coord_common.ros_io import msg_to_pose, pose_to_msg
 from coord_coordinator.coordinator import CoordinatorCore
 
@@ -70,3 +70,16 @@ def test_capacity_weights_shift_the_load_to_the_stronger_arm(transport):
         core.on_capacity("left", np.array([1.0, np.nan, 1, 1, 1, 1]))
     # With weights from the config, capacities are ignored.
     assert not CoordinatorCore(transport).on_capacity("left", np.full(6, 1.0))
+
+
+def test_infeasible_qp_falls_back_to_the_weighted_pseudo_inverse(transport):
+    scn = dataclasses.replace(transport, distribution=dataclasses.replace(transport.distribution, method="qp"))
+    core = CoordinatorCore(scn)
+    for a in scn.arms:
+        core.on_joint_state(a, initial_joint_positions(scn, a), np.zeros(7))
+        core.arm_models[a].torque_limits = np.full(7, 1e-3)  # nothing is admissible
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
+    core.on_contact("left", 0, X["left"], np.zeros(6))
+    out = core.on_contact("right", 0, X["right"], np.zeros(6))
+    assert core.qp_fallbacks == 1
+    assert out.f_s[2] + out.f_s[8] == pytest.approx(scn.object.mass * 9.81)

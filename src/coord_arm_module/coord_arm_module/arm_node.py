@@ -62,7 +62,13 @@ class ArmModuleNode(Node):
             "lockstep: wall time to wait for the coordinator's output",
             lambda v: None if v > 0 else "must be > 0",
         )
-        self.settle = declare_validated(self, "start_settle_s", 0.2, "wall time to let discovery settle")
+        self.settle = declare_validated(
+            self,
+            "start_settle_s",
+            0.2,
+            "wall time to let discovery settle",
+            lambda v: None if v >= 0 else "must be >= 0",
+        )
         q_rest = initial_joint_positions(scn, self.arm)
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm

@@ -9,13 +9,9 @@ from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
 
 
-def object_initial_pose(scenario: Scenario):
-    return scenario.object.initial_pose.se3()
-
-
 def initial_grasp_pose(scenario: Scenario, arm: str):
     """World pose of an arm's grasp frame with the object at its initial pose."""
-    return object_initial_pose(scenario) * scenario.object.grasps[scenario.arms[arm].grasp].se3()
+    return scenario.object.initial_pose.se3() * scenario.object.grasps[scenario.arms[arm].grasp].se3()
 
 
 def initial_joint_positions(scenario: Scenario, arm: str, model: ArmModel | None = None) -> np.ndarray:

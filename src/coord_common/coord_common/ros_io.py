@@ -98,12 +98,6 @@ def odom_fill(msg, ns: int, child: str, X: pin.SE3, twist: np.ndarray) -> None:
     vec6_to_msg(twist, msg.twist.twist.linear, msg.twist.twist.angular)
 
 
-def require_finite(values: np.ndarray, what: str) -> np.ndarray:
-    if not np.all(np.isfinite(values)):
-        raise ValueError(f"{what} has non-finite values")
-    return values
-
-
 # ---------------------------------------------------------------- parameters
 def declare_scenario(node) -> Scenario:
     """Declare and read `scenario_file` and `overrides`; load and validate the

@@ -11,11 +11,6 @@ import numpy as np
 import pinocchio as pin
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """Matrix [v]x with [v]x w = v x w (cheaper than np.cross in hot loops)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for 3-vectors; np.cross costs ~15 us per call, this ~1 us."""
     a0, a1, a2 = a[0], a[1], a[2]
@@ -55,21 +50,3 @@ def make_pose(position: np.ndarray, rotation: np.ndarray) -> pin.SE3:
 
 def pose_from_xyz_rpy(xyz: np.ndarray, rpy: np.ndarray) -> pin.SE3:
     return make_pose(np.asarray(xyz, dtype=float), rpy_to_matrix(rpy))
-
-
-def orientation_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
-    """World-axes orientation error log(R R_d^T); zero iff R = R_d."""
-    return rotation_log(R @ R_d.T)
-
-
-def shift_twist(twist: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Twist [v; w] at point A (world axes) to point B = A + r: v_B = v_A + w x r."""
-    v, w = twist[:3], twist[3:]
-    return np.concatenate([v + cross3(w, r), w])
-
-
-def shift_wrench(wrench: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Wrench [f; m] acting at point A (world axes), taken about point B, with
-    r = A - B: m_B = m_A + r x f."""
-    f, m = wrench[:3], wrench[3:]
-    return np.concatenate([f, m + cross3(r, f)])

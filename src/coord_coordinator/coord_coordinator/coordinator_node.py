@@ -130,6 +130,11 @@ class CoordinatorNode(Node):
     def _publish(self, ns: int, out) -> None:
         if out is None:
             return
+        if self.core.qp_fallbacks and self._log("qp_fallback"):
+            self.get_logger().warning(
+                f"torque-limited QP infeasible {self.core.qp_fallbacks} times so far: "
+                "used G_P^+ instead (the arms clip what exceeds their limits)"
+            )
         for m in (self._psi, self._fs, self._err):
             set_stamp(m.header.stamp, ns)
         for i, a in enumerate(self.names):

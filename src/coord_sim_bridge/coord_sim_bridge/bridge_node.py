@@ -62,7 +62,11 @@ class SimBridgeNode(Node):
         ]
         self.attach_at_start = declare_validated(self, "attach_at_start", True, "grasp the object at start")
         self.start_settle_s = declare_validated(
-            self, "start_settle_s", 0.3, "wall time to let discovery settle once every peer is seen"
+            self,
+            "start_settle_s",
+            0.3,
+            "wall time to let discovery settle once every peer is seen",
+            lambda v: None if v >= 0 else "must be >= 0",
         )
         gui = declare_validated(self, "gui", bool(scn.sim.gui), "PyBullet GUI instead of DIRECT")
         self.names = scn.arm_names

@@ -192,9 +192,6 @@ class PyBulletCell:
             p.removeConstraint(a["constraint"], physicsClientId=self.client)
             a["constraint"] = None
 
-    def is_attached(self, arm: str) -> bool:
-        return self.arms[arm]["constraint"] is not None
-
     def grasp_wrench(self, arm: str) -> np.ndarray:
         """Wrench [f; m] the constraint applies to the object, at the grasp (tool)
         frame's origin, world axes. PyBullet reports the force on the parent (the
