@@ -1,18 +1,20 @@
 # Robot registry: scenarios name an arm's `robot` from this file.
-# urdf: a path relative to this file, or pybullet_data:<path inside pybullet_data>.
+# urdf: a path relative to this file. Both the controllers and the simulator read it, so it
+#   must not live in the simulator's data package; both shipped files are mesh-free.
 # tool_link / tool_offset: the tool (grasp) frame, as an offset from that link's frame.
 # torque_limits: the real actuators' limits (N*m), one per joint; the URDF's may be placeholders.
 # joint_damping: viscous damping (N*m*s/rad) the simulator applies to every joint; the
 #   controller models the same value.
 iiwa14:
-  urdf: pybullet_data:kuka_iiwa/model.urdf
+  urdf: iiwa14.urdf
   tool_link: lbr_iiwa_link_7
   tool_offset: {position: [0.0, 0.0, 0.045], rpy: [0.0, 0.0, 0.0]}
   torque_limits: [320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]
   joint_damping: 0.0
   source: >-
     KUKA LBR iiwa 14 R820 data sheet (max. torques A1-A7); kinematics and inertias
-    from pybullet_data/kuka_iiwa/model.urdf, whose effort limits (300) are placeholders.
+    from pybullet_data/kuka_iiwa/model.urdf (lbr_iiwa.urdf.xacro, BSD), whose effort
+    limits (300) are placeholders; iiwa14.urdf is that file with cylinders for meshes.
 ur5e:
   urdf: ur5e.urdf
   tool_link: tool0
