@@ -1,0 +1,130 @@
+"""The whole scenario: its top-level keys, and loading a file."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coord_common.config.arms import ARMS, ArmSpec
+from coord_common.config.control import CONTROLLER, DISTRIBUTION, ControllerSpec, DistributionSpec
+from coord_common.config.environment import ENVIRONMENT, SIM, SimSpec, TableSpec
+from coord_common.config.errors import ConfigError
+from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
+from coord_common.config.objects import OBJECT, ObjectSpec
+from coord_common.config.overrides import apply_overrides
+from coord_common.config.readers import Context, Number, String, Vector
+from coord_common.config.robots import RegistryFile
+from coord_common.config.schema import Key, Section
+from coord_common.config.waypoints import TRAJECTORY, WaypointSpec
+from coord_common.config.yaml_io import read_mapping_file
+
+MAX_DT = 0.02  # s: coarser steps are too coarse for this law
+MAX_STEPS = 2_000_000  # duration / dt: 33 min at 1 ms
+# `name` becomes the output folder out/<name>/: a plain file name, no path.
+NAME_CHARS = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+NAME_PATTERN = r"(?!.*\.\.)" + NAME_CHARS
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    path: str
+    dt: float
+    duration: float
+    gravity: np.ndarray
+    object: ObjectSpec
+    arms: dict[str, ArmSpec]
+    waypoints: tuple[WaypointSpec, ...]
+    controller: ControllerSpec
+    sim: SimSpec
+    distribution: DistributionSpec
+    modes: ModesSpec
+    table: TableSpec | None = None
+    schedule: tuple[EventSpec, ...] = ()
+    raw: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def arm_names(self) -> list[str]:
+        return list(self.arms)
+
+
+def _steps(duration: float, path: str, ctx: Context) -> None:
+    dt = ctx.section["dt"]
+    if duration < dt:
+        raise ConfigError(path, f"{duration} s is shorter than one step (dt = {dt} s)")
+    if duration / dt > MAX_STEPS:
+        raise ConfigError(
+            path,
+            f"{duration} s at dt = {dt} s is {duration / dt:.3g} steps, more than the {MAX_STEPS:,} allowed: "
+            "shorten the run or raise dt",
+        )
+
+
+ROOT = Section(
+    {
+        "name": Key(
+            String(
+                pattern=NAME_PATTERN,
+                rule="must be a file name of letters, digits, _ . - (at most 64, no '..'): it names the output folder",
+                what="file name",
+            ),
+            doc=f"the report's and the output folder's name: `{NAME_CHARS}`, no `..`",
+        ),
+        "dt": Key(Number("s", positive=True, maximum=MAX_DT), doc="control and simulation step"),
+        "duration": Key(
+            Number("s", positive=True),
+            doc=f"simulated time: at least one step, at most {MAX_STEPS:,} steps (duration / dt)",
+            check=_steps,
+        ),
+        "gravity": Key(Vector(3, "m/s²"), [0.0, 0.0, -9.81], "world gravity"),
+        "robots_file": Key(RegistryFile(), "../robots/robots.yaml", "the robot registry, relative to the scenario"),
+        "object": Key(OBJECT, doc="the carried object"),
+        "arms": Key(ARMS, doc="the arms, by name (a ROS name part: letters, digits, _)"),
+        "trajectory": Key(TRAJECTORY, doc="the desired object path x_d(t)"),
+        "controller": Key(CONTROLLER, {}, "the coordinated law (17), (30), (36)–(44)"),
+        "sim": Key(SIM, {}, "the simulator"),
+        "distribution": Key(DISTRIBUTION, {}, "the load distribution"),
+        "modes": Key(MODES, {}, "mode switching (45)–(46), docs/modes.md"),
+        "environment": Key(ENVIRONMENT, {}, "static things in the cell"),
+        "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
+    },
+    root=True,
+)
+
+
+def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario:
+    """Validate a raw scenario (relative paths start at `base_dir`)."""
+    try:
+        v = ROOT.read(raw, "", Context(base_dir=base_dir))
+    except ConfigError as exc:
+        exc.in_file(None if path == "<memory>" else path)
+        raise
+    return Scenario(
+        v["name"],
+        path,
+        v["dt"],
+        v["duration"],
+        v["gravity"],
+        v["object"],
+        v["arms"],
+        v["trajectory"]["waypoints"],
+        v["controller"],
+        v["sim"],
+        v["distribution"],
+        v["modes"],
+        v["environment"]["table"],
+        tuple(sorted(v["schedule"], key=lambda ev: ev.time)),
+        raw,
+    )
+
+
+def load_scenario(path: str, overrides: list[str] | None = None) -> Scenario:
+    """Read, override and validate a scenario file; every problem is a ConfigError whose `file` is set."""
+    try:
+        raw = apply_overrides(read_mapping_file(path), overrides or [])
+    except ConfigError as exc:
+        exc.in_file(os.fspath(path))
+        raise
+    return parse_scenario(raw, os.path.dirname(os.path.abspath(path)), path)
