@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from coord_arm_module.arm_law import PostureGains, arm_torque, generalized_inverse, resolved_acceleration
+from coord_common.arm_law import PostureGains, arm_torque, generalized_inverse, resolved_acceleration
 from coord_common.arm_model import ArmModel
 from coord_common.cell import initial_joint_positions
 from coord_common.trajectory import SE3Trajectory
@@ -19,7 +19,7 @@ def test_damped_inverse_stays_bounded_at_a_singularity(transport):
     assert arm.manipulability() < 1e-6
     Jd = generalized_inverse(arm, damping=1e-2)
     assert np.all(np.isfinite(Jd)) and np.abs(Jd).max() < 1e3
-    tau = arm_torque(arm, np.ones(6), np.zeros(6), PostureGains(np.zeros(arm.n), damping=1e-2))
+    tau = arm_torque(arm, np.ones(6), np.zeros(6), PostureGains(np.zeros(arm.n), 25.0, 10.0, 1e-2))
     assert np.all(np.isfinite(tau))
 
 
@@ -41,7 +41,7 @@ def test_independent_mode_tracks_its_own_tool_target(transport):
         X0 = arm.forward_tool_pose(q0)
         X1 = pin.SE3(pin.exp3(np.array([0.0, 0.2, 0.0])) @ X0.rotation, X0.translation + [0.03, 0.02, 0.03])
         traj = SE3Trajectory([0.0, 1.0], [X0.translation, X1.translation], [X0.rotation, X1.rotation])
-        posture = PostureGains(q0.copy())
+        posture = PostureGains(q0.copy(), 25.0, 10.0, 1e-6)
         kp, kv = np.full(6, 400.0), np.full(6, 40.0)
         worst = 0.0
         for k in range(1500):

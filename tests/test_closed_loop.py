@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from conftest import scenario_path
+from coord_bringup.direct_run import run
 from coord_common.config import load_scenario
-from coord_sim_bridge.direct_run import run
-from coord_sim_bridge.report import squeeze_magnitude
+from coord_eval.report import squeeze_magnitude
+
+pytestmark = pytest.mark.slow
 
 HOLD = "trajectory.waypoints=[{time: 0.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]}]"
 
@@ -32,7 +34,8 @@ def predicted_error(e0: np.ndarray, t: np.ndarray, kp: float, kv: float) -> np.n
 def offset_run():
     scn = hold_scenario()
     offset = np.array([0.004, -0.003, 0.005, 0.01, -0.008, 0.012])
-    log, report = run(scn, duration=0.6, initial_offset=offset)
+    # No transport delay: (22) is the law's own closed loop.
+    log, report = run(scn, duration=0.6, initial_offset=offset, command_delay_steps=0)
     return scn, offset, log.arrays(), report
 
 
@@ -85,6 +88,16 @@ def test_transport_tracks_the_trajectory_closely():
     assert report["rms_position_error_m"] < 1e-4
     assert report["rms_orientation_error_rad"] < 1e-3
     assert report["torque_saturation_fraction"] == 0.0
+
+
+def test_ur5e_transport_tracks_through_the_lift_and_the_carry():
+    """Two UR5e (6 joints, exact inverse): the lift and the start of the carry with
+    its turn, tracked as the iiwa pair is, no saturation, the squeeze as commanded."""
+    _, r = run(load_scenario(scenario_path("two_arm_transport_ur5e")), duration=3.0)
+    assert r["rms_position_error_m"] < 1e-4 and r["max_position_error_m"] < 1e-4
+    assert r["rms_orientation_error_rad"] < 1e-3
+    assert r["torque_saturation_fraction"] == 0.0 and r["missed_steps"] == 0
+    assert abs(r["internal_force_measured_N"] - 20.0) < 0.2
 
 
 def test_measured_load_share_follows_P_and_a_weighted_P_squeezes():

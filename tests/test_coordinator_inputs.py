@@ -11,8 +11,8 @@ import pytest
 from geometry_msgs.msg import Pose
 
 from coord_common.cell import initial_grasp_pose, initial_joint_positions
-from coord_common.ros_io import msg_to_pose, pose_to_msg
 from coord_coordinator.coordinator import CoordinatorCore
+from coord_ros.ros_io import msg_to_pose, pose_to_msg
 
 
 def test_computes_when_every_arm_has_reported(transport):
@@ -60,7 +60,7 @@ def test_capacity_weights_shift_the_load_to_the_stronger_arm(transport):
     X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
     assert not core.on_capacity("left", np.full(6, 300.0))  # P waits for every arm
     assert core.on_capacity("right", np.full(6, 100.0))
-    np.testing.assert_allclose(core.law.P, np.r_[np.full(6, 1 / 300), np.full(6, 1 / 100)])
+    np.testing.assert_allclose(core.weights, np.r_[np.full(6, 1 / 300), np.full(6, 1 / 100)])
     core.on_contact("left", 0, X["left"], np.zeros(6))
     out = core.on_contact("right", 0, X["right"], np.zeros(6))
     lift_left, lift_right = out.f_s[2], out.f_s[8]
@@ -77,9 +77,44 @@ def test_infeasible_qp_falls_back_to_the_weighted_pseudo_inverse(transport):
     core = CoordinatorCore(scn)
     for a in scn.arms:
         core.on_joint_state(a, initial_joint_positions(scn, a), np.zeros(7))
-        core.arm_models[a].torque_limits = np.full(7, 1e-3)  # nothing is admissible
+        core.split.arm_states.models[a].torque_limits = np.full(7, 1e-3)  # nothing is admissible
     X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
     core.on_contact("left", 0, X["left"], np.zeros(6))
     out = core.on_contact("right", 0, X["right"], np.zeros(6))
     assert core.qp_fallbacks == 1
     assert out.f_s[2] + out.f_s[8] == pytest.approx(scn.object.mass * 9.81)
+
+
+def test_object_odometry_as_the_state_source(transport):
+    """state_source = object_odom: the step waits for the external estimate of the same
+    stamp as well as the contact states, and uses it instead of the grasps."""
+    core = CoordinatorCore(transport, "object_odom")
+    X = {a: initial_grasp_pose(transport, a) for a in transport.arms}
+    assert core.on_contact("left", 0, X["left"], np.zeros(6)) is None
+    assert core.on_contact("right", 0, X["right"], np.zeros(6)) is None  # the odometry is missing
+    X_obj = transport.object.initial_pose.se3() * pin.SE3(np.eye(3), np.array([0.002, 0.0, -0.001]))
+    out = core.on_object_odom(0, X_obj, np.zeros(6))
+    assert out is not None
+    np.testing.assert_allclose(out.error[:3], [0.002, 0.0, -0.001], atol=1e-12)  # the odometry's, not the grasps'
+    with pytest.raises(ValueError, match="contact states"):
+        CoordinatorCore(transport).on_object_odom(0, X_obj, np.zeros(6))
+
+
+def test_capacity_complement_weights(transport):
+    """Remark (2) of (33): P = q - alpha (q = 1.1 max alpha unless given), times the factors."""
+    scn = dataclasses.replace(
+        transport, distribution=dataclasses.replace(transport.distribution, weights="capacity_complement")
+    )
+    core = CoordinatorCore(scn)
+    core.on_capacity("left", np.full(6, 300.0))
+    assert core.on_capacity("right", np.full(6, 100.0))
+    np.testing.assert_allclose(core.weights, np.r_[np.full(6, 330.0 - 300.0), np.full(6, 330.0 - 100.0)])
+    scn_q = dataclasses.replace(scn, distribution=dataclasses.replace(scn.distribution, complement_q=500.0))
+    core = CoordinatorCore(scn_q)
+    core.on_capacity("left", np.full(6, 300.0))
+    core.on_capacity("right", np.full(6, 100.0))
+    np.testing.assert_allclose(core.weights, np.r_[np.full(6, 200.0), np.full(6, 400.0)])
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
+    core.on_contact("left", 0, X["left"], np.zeros(6))
+    out = core.on_contact("right", 0, X["right"], np.zeros(6))
+    assert out.f_s[2] > out.f_s[8]  # the left arm, with more capacity, weighs less in P: it carries more

@@ -18,8 +18,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from conftest import REPO, scenario_path
-from coord_common.node_main import make_executor
-from coord_sim_bridge.graph import run_in_process
+from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND
+from coord_bringup.graph import run_in_process
+from coord_ros.node_main import make_executor
+
+pytestmark = pytest.mark.slow
 
 SCENARIO = scenario_path("two_arm_transport")
 
@@ -27,12 +30,14 @@ SCENARIO = scenario_path("two_arm_transport")
 @pytest.fixture(scope="module")
 def in_process_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("inproc")
-    report = run_in_process(SCENARIO, ["duration=2.0"], str(out), timeout_s=120)
-    return out, report
+    seen = {}
+    report = run_in_process(SCENARIO, ["duration=2.0"], str(out), timeout_s=120, inspect=seen.update)
+    return out, report, _hold_steps(seen)
 
 
 def test_in_process_transport_tracks_and_squeezes(in_process_run):
-    out, r = in_process_run
+    out, r, holds = in_process_run
+    assert holds and all(h == {} for h in holds.values()), holds  # lockstep: never a hold
     assert r["missed_steps"] == 0 and r["steps"] == 2000
     assert r["samples"] > 1900
     assert r["rms_position_error_m"] < 1e-4
@@ -71,7 +76,7 @@ def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, 
     r = json.loads((out / "report.json").read_text())
     assert r["n_arms"] == 2 and r["missed_steps"] == 0 and r["steps"] == 2000
     assert r["rms_position_error_m"] < 1e-4
-    inproc, _ = in_process_run
+    inproc = in_process_run[0]
     for col in ("ex", "ey", "ez", "erz"):
         a, b = _column(out / "timeseries.csv", col), _column(inproc / "timeseries.csv", col)
         assert len(a) == len(b)
@@ -80,6 +85,20 @@ def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, 
     time.sleep(0.5)
     ps = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True)
     assert ps.stdout.strip() == ""
+
+
+def test_the_direct_runner_computes_what_the_graph_computes(in_process_run, tmp_path):
+    """--direct wires the nodes' own cores without middleware: the same time series,
+    to the last bit, as the graph over DDS."""
+    from coord_bringup.direct_run import main as direct_main
+
+    out = tmp_path / "direct"
+    assert direct_main([SCENARIO, "--out", str(out), "--set", "duration=2.0"]) == 0
+    inproc = in_process_run[0]
+    a = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(inproc / "timeseries.csv", delimiter=",", skiprows=1)
+    assert a.shape == b.shape
+    np.testing.assert_array_equal(a, b)
 
 
 @pytest.fixture
@@ -153,7 +172,7 @@ def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
     for bad in ([1.0] * 6, [float("nan")] + [0.0] * 6, [float("inf")] * 7):
         pubs["left"].publish(Float64MultiArray(data=bad))
     spin_for(ex, 0.3)
-    assert node.rejected_commands == 3
+    assert node.rejections.by_topic == {"/left/effort_controller/commands": 3}
     np.testing.assert_array_equal(node.last_cmd["left"], good)
     assert node.missed_steps >= 1  # no arm module: the timeout steps on
     assert states and states[-1].name == node.joint_names["left"]
@@ -196,19 +215,44 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
         assert "Traceback" not in log.read_text(), log.name
 
 
+def _hold_steps(nodes: dict) -> dict:
+    """Per arm module: steps answered with the hold law, by reason."""
+    return {key: node.core.hold_steps for key, node in nodes.items() if key.endswith("/arm_module")}
+
+
 def test_realtime_mode_runs_and_tracks(tmp_path):
     """realtime: the bridge steps on its timer and applies commands as they come;
     here the loop is slower than dt, so commands arrive late but the arms never
     fall back to holding (stale_after_s) and tracking stays sub-millimetre."""
-    r = run_in_process(SCENARIO, ["duration=1.0"], str(tmp_path), timing="realtime", timeout_s=120)
+    seen = {}
+    r = run_in_process(
+        SCENARIO, ["duration=1.0"], str(tmp_path), timing="realtime", timeout_s=120, inspect=lambda n: seen.update(n)
+    )
     assert r["steps"] == 1000 and r["samples"] > 900
     assert r["rms_position_error_m"] < 1e-3
     assert abs(r["internal_force_measured_N"] - 20.0) < 1.0
+    holds = _hold_steps(seen)
+    assert len(holds) == 2, holds
+    for by_reason in holds.values():  # only the first states, before the first command exists
+        assert set(by_reason) <= {HOLD_BEFORE_FIRST_COMMAND} and sum(by_reason.values()) <= 5, holds
 
 
 def test_capacity_weights_over_the_graph(tmp_path):
     """Arm modules publish their capacities (32) at 20 Hz; the coordinator weights
-    G_P^+ with them (33). The symmetric transport keeps its accuracy."""
-    r = run_in_process(SCENARIO, ["duration=0.5", "distribution.weights=capacity"], str(tmp_path), timeout_s=120)
+    G_P^+ with them (33): P is set from them repeatedly, and is diag(1/alpha) of the
+    latest alphas. The symmetric transport keeps its accuracy."""
+    seen = {}
+    r = run_in_process(
+        SCENARIO,
+        ["duration=0.5", "distribution.weights=capacity"],
+        str(tmp_path),
+        timeout_s=120,
+        inspect=lambda n: seen.update(n),
+    )
+    core = seen["/coordinator"].core
+    assert core.capacity_updates >= 5  # 0.5 s at 20 Hz: about ten
+    alphas = np.concatenate([core.alphas[a] for a in core.members])
+    np.testing.assert_allclose(core.weights, 1.0 / alphas, rtol=1e-12)
+    assert not np.allclose(core.weights, 1.0)  # not the configured P = I
     assert r["missed_steps"] == 0 and r["rms_position_error_m"] < 1e-4
     assert abs(r["internal_force_measured_N"] - 20.0) < 0.2

@@ -20,11 +20,14 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 from conftest import REPO, scenario_path
+from coord_bringup.direct_run import run as direct_run
+from coord_bringup.graph import run_in_process
 from coord_common.cell import initial_grasp_pose
 from coord_common.config import load_scenario
-from coord_common.node_main import make_executor
-from coord_common.ros_io import STATE_QOS, msg_to_group, pose_to_msg
-from coord_sim_bridge.graph import run_in_process
+from coord_ros.node_main import make_executor
+from coord_ros.ros_io import STATE_QOS, msg_to_group, pose_to_msg
+
+pytestmark = pytest.mark.slow
 
 HANDOVER = scenario_path("handover")
 
@@ -145,11 +148,11 @@ def test_service_round_trips_and_refusals(cell):
     bad.header.frame_id = "world"
     bad.pose.orientation.w = 1.0
     bad.pose.position.x = math.nan
-    before = left.rejected
+    before = left.rejections.total
     pub.publish(bad)
     bad.pose.position.x = 3.0  # 3.85 m from the base
     pub.publish(bad)
-    assert spin_until(ex, lambda: left.rejected >= before + 2, 10.0)
+    assert spin_until(ex, lambda: left.rejections.total >= before + 2, 10.0)
     assert left.core.move is None or left.core.move.end_time <= bridge.k * scn.dt + 1.0
 
     # Approach, grasp, join: the coordinator takes both arms in.
@@ -168,7 +171,8 @@ def test_service_round_trips_and_refusals(cell):
         assert r.success, r.message
     assert spin_until(ex, lambda: coord.core.members == ["left", "right"])
     assert spin_until(ex, lambda: group.get("members", {}).get("left", {}).get("status") == "cooperative")
-    assert spin_until(ex, lambda: coord.core.status["right"] == "cooperative" and coord.core.can_leave["right"])
+    group_core = coord.core.group
+    assert spin_until(ex, lambda: group_core.status["right"] == "cooperative" and group_core.can_leave["right"])
 
     # One iiwa can hold the 10 kg box: the right one may leave; then the last may not.
     r = call(ex, probe, "/right/set_cooperative", False)
@@ -184,11 +188,17 @@ def test_service_round_trips_and_refusals(cell):
     assert np.linalg.norm(X.translation - d.position) < 1e-3
 
 
-def test_the_direct_runner_refuses_a_switching_scenario(tmp_path):
-    res = subprocess.run(
-        ["python", "-m", "coord_sim_bridge.direct_run", HANDOVER, "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert res.returncode == 2 and "switches modes" in res.stderr
+def test_the_direct_runner_plays_the_handover_with_the_nodes_own_cores():
+    """--direct wires ArmModuleCore, CoordinatorCore and the sequence synchronously:
+    the handover runs without middleware, every event as expected, and twice the
+    same (no message race decides when a switch lands)."""
+    scn = load_scenario(HANDOVER)
+    _, r = direct_run(scn)
+    assert r["schedule_as_expected"], r["schedule_events"]
+    assert len(r["mode_switches"]) == 8 and r["missed_steps"] == 0
+    assert r["max_object_deviation_at_switch_m"] < 1e-3
+    assert r["torque_step_within_bound"]
+    assert r["rms_position_error_m"] < 1e-4 and r["torque_saturation_fraction"] == 0.0
+    _, again = direct_run(scn)
+    assert again["rms_position_error_m"] == r["rms_position_error_m"]
+    assert [s["time"] for s in again["mode_switches"]] == [s["time"] for s in r["mode_switches"]]

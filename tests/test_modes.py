@@ -171,27 +171,27 @@ def test_coordinator_group_membership_and_ramps():
     core.on_grasp_state("front", True)
     core.on_mode("front", "joining")
     out = _contacts(scn, core, 2 * DT + T, arms)
-    assert core.members == arms and core.status["front"] == "joining"
+    assert core.members == arms and core.group.status["front"] == "joining"
     assert np.linalg.norm(out.f_s[12:18]) < 1e-3
     np.testing.assert_allclose(core.law.model.grasp_map() @ out.f_s, f, atol=1e-9)
     out = _contacts(scn, core, 2 * DT + 2 * T, arms)
-    assert core.status["front"] == "cooperative" and abs(out.f_s[14]) > 10.0
+    assert core.group.status["front"] == "cooperative" and abs(out.f_s[14]) > 10.0
     # Leaving: refused when the rest could not hold the load, ramped out otherwise.
     ok, note = core.leave_check("left")
     assert ok, note
     core.on_mode("left", "leaving")
     _contacts(scn, core, 3 * DT + 2 * T, arms)
-    assert core.status["left"] == "leaving"
+    assert core.group.status["left"] == "leaving"
     ok, note = core.leave_check("right")  # the UR5e alone could not
     assert not ok and "front would need" in note
     out = _contacts(scn, core, 3 * DT + 3 * T, arms)
-    assert core.members == ["right", "front"] and core.status["left"] == "out"
+    assert core.members == ["right", "front"] and core.group.status["left"] == "out"
     np.testing.assert_allclose(core.law.model.grasp_map() @ out.f_s, f, atol=1e-9)
     # Losing the grasp drops an arm at once.
     core.on_grasp_state("front", False)
     _contacts(scn, core, 4 * DT + 3 * T, arms)
     assert core.members == ["right"]
-    changes = [(a, b, c) for _, a, b, c in core.group_changes]
+    changes = [(a, b, c) for _, a, b, c in core.group.changes]
     assert changes == [
         ("left", "out", "cooperative"),
         ("right", "out", "cooperative"),
@@ -204,5 +204,16 @@ def test_coordinator_group_membership_and_ramps():
 
 
 def test_all_cooperative_scenarios_are_unchanged_by_modes(transport):
+    """A group that starts whole stays whole: every step is the plain law (40)-(43),
+    with no ramp, no load take-up and no membership change."""
     core = CoordinatorCore(transport)
-    assert core.members == transport.arm_names and core.group_from is None
+    assert core.members == transport.arm_names and core.group.group_from is None
+    law = core.law
+    for k in range(5):
+        out = _contacts(transport, core, k * DT, transport.arm_names)
+        assert out is not None and core.members == transport.arm_names
+        assert core.group.ramped(k * DT) == (1.0, None)
+        ref = law.compute(k * DT * 1e-9, *core._last_state)
+        np.testing.assert_array_equal(out.f_s, ref.f_s)
+        np.testing.assert_array_equal(out.psi, ref.psi)
+    assert core.group.changes == [] and core.group.version == 0

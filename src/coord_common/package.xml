@@ -3,19 +3,14 @@
 <package format="3">
   <name>coord_common</name>
   <version>0.1.0</version>
-  <description>Shared ROS-free core: SE(3) helpers, object and arm models, load distribution, trajectories, scenario config.</description>
+  <description>Shared ROS-free core: SE(3) helpers, the scenario schema, object and arm models, the arm law (44)-(46), load distribution, trajectories.</description>
   <maintainer email="maintainers@coord-control.invalid">coord-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-quadprog</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -12,7 +12,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Shared ROS-free core of the coord packages: models, distribution, trajectories, config.",
+    description="Shared ROS-free core: SE(3), scenario schema, models and laws, distribution, trajectories.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [],

@@ -3,13 +3,17 @@
 <package format="3">
   <name>coord_coordinator</name>
   <version>0.1.0</version>
-  <description>Coordinator of Hsu's decentralized multi-arm law (40)-(43): object tracking, load distribution, internal force.</description>
+  <description>Coordinator of Hsu's decentralized multi-arm law (40)-(43): estimation, group membership, load distribution.</description>
   <maintainer email="maintainers@coord-control.invalid">coord-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>coord_common</exec_depend>
-  <exec_depend>coord_arm_module</exec_depend>
+  <exec_depend>coord_ros</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-quadprog</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

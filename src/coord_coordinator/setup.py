@@ -17,7 +17,6 @@ setup(
     entry_points={
         "console_scripts": [
             "coordinator = coord_coordinator.coordinator_node:main",
-            "sequencer = coord_coordinator.sequencer_node:main",
         ],
     },
 )

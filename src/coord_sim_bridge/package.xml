@@ -3,14 +3,17 @@
 <package format="3">
   <name>coord_sim_bridge</name>
   <version>0.1.0</version>
-  <description>PyBullet stand-in for the hardware of a multi-arm cell, and a ROS-free closed-loop runner.</description>
+  <description>PyBullet stand-in for the hardware of a multi-arm cell, behind ros2_control's topics: the leaf a real driver replaces.</description>
   <maintainer email="maintainers@coord-control.invalid">coord-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>coord_common</exec_depend>
-  <exec_depend>coord_coordinator</exec_depend>
-  <exec_depend>coord_arm_module</exec_depend>
+  <exec_depend>coord_ros</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-pybullet</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -12,14 +12,11 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="PyBullet stand-in for the hardware of a multi-arm cell, and a ROS-free closed-loop runner.",
+    description="PyBullet stand-in for the hardware of a multi-arm cell, behind ros2_control's topics.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "direct_run = coord_sim_bridge.direct_run:main",
             "sim_bridge = coord_sim_bridge.bridge_node:main",
-            "recorder = coord_sim_bridge.recorder_node:main",
-            "graph = coord_sim_bridge.graph:main",
         ],
     },
 )

@@ -22,19 +22,23 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from coord_arm_module.arm_law import PostureGains, arm_torques, hold_torque, resolved_acceleration
+from coord_common.arm_law import arm_torques, hold_torque, posture_gains, resolved_acceleration
 from coord_common.arm_model import ArmModel, order_joint_state
 from coord_common.config import ModesSpec, Scenario
 from coord_common.distribution import capacity_alpha
+from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
+from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
 
-COOPERATIVE, INDEPENDENT, JOINING, LEAVING = "cooperative", "independent", "joining", "leaving"
+
+# Realtime: the first states of a run come before any coordinator command.
+HOLD_BEFORE_FIRST_COMMAND = "no coordinator command yet"
 
 
 @dataclass
 class StepResult:
     tau: np.ndarray
-    mode: str  # the law used: "cooperative" (44), "independent" (46) or "hold"
+    mode: str  # the law used: cooperative (44), independent (46) or hold
     reason: str = ""
 
 
@@ -62,16 +66,20 @@ class ArmModuleCore:
         hold_kp: float = 100.0,
         hold_kv: float = 20.0,
         q_rest: np.ndarray | None = None,
+        command_delay_steps: int = 1,
     ):
         if arm not in scenario.arms:
             raise ValueError(f"unknown arm {arm!r} (scenario has: {', '.join(scenario.arms)})")
         self.arm = arm
         self.model = ArmModel(scenario.arms[arm], scenario.gravity)
-        c = scenario.controller
         rest = q_rest if q_rest is not None else scenario.arms[arm].seed
-        self.posture = PostureGains(np.array(rest, dtype=float), c.posture_kp, c.posture_kv, c.damping)
+        self.posture = posture_gains(scenario, rest)
         self.lockstep = lockstep
-        self.dt_ns = int(round(scenario.dt * 1e9))
+        self.clock = StepClock(scenario.dt)
+        self.dt_ns = self.clock.dt_ns
+        if command_delay_steps not in (0, 1):
+            raise ValueError("command_delay_steps: 1 (the graph: a command answers the next state) or 0")
+        self.delay_ns = command_delay_steps * self.dt_ns
         self.stale_ns = int(round(stale_after_s * 1e9))
         self.hold_kp, self.hold_kv = hold_kp, hold_kv
         self.joint_names = list(self.model.joint_names)
@@ -83,7 +91,8 @@ class ArmModuleCore:
         self.commands: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (psi, f_s)
         self.q_hold: np.ndarray | None = None
         self.tau_m = np.zeros(self.model.n)  # the arm's own part of the last torque (32)
-        self.mode = "hold"  # the law of the last step
+        self.mode = HOLD  # the law of the last step
+        self.hold_steps: dict[str, int] = {}  # steps answered with the hold law, by reason
         spec = scenario.arms[arm]
         self.modes: ModesSpec = scenario.modes
         self.control_mode = spec.start_mode  # cooperative | independent | joining | leaving
@@ -134,7 +143,7 @@ class ArmModuleCore:
         if self.q_hold is None:
             self.q_hold = q.copy()
         # The first step waits for the output computed from this very state; then one step behind.
-        wanted = stamp_ns - self.dt_ns if self.prev_state_ns is not None else stamp_ns
+        wanted = stamp_ns - self.delay_ns if self.prev_state_ns is not None else stamp_ns
         self.wanted_ns = wanted
         if self.control_mode == JOINING and wanted in self.commands:
             self._set_mode(COOPERATIVE)
@@ -148,7 +157,9 @@ class ArmModuleCore:
             self.pending = (stamp_ns, q, v)
             return None
         newest = max(self.commands) if self.commands else None
-        if newest is None or stamp_ns - newest > self.stale_ns:
+        if newest is None:
+            return self._hold(q, v, HOLD_BEFORE_FIRST_COMMAND)
+        if stamp_ns - newest > self.stale_ns:
             return self._hold(q, v, "no fresh coordinator command")
         return self._compute(stamp_ns, q, v, self.commands[newest])
 
@@ -172,14 +183,14 @@ class ArmModuleCore:
         """The coordinator's view of this arm; returns a torque if a waiting state
         can now be answered (this arm was dropped from the stamp it waits for)."""
         self.group = notice
-        if notice.status == "out" and self.control_mode in (COOPERATIVE, LEAVING):
+        if notice.status == OUT and self.control_mode in (COOPERATIVE, LEAVING):
             self.out_from_ns = notice.stamp_ns
             self._set_mode(LEAVING)
             if self.pending is not None and self.wanted_ns is not None and notice.stamp_ns <= self.wanted_ns:
                 ns, q, v = self.pending
                 self._enter_independent()
                 return self._independent(ns)
-        elif notice.status == "cooperative" and self.control_mode == LEAVING and notice.note.startswith("refused"):
+        elif notice.status == COOPERATIVE and self.control_mode == LEAVING and notice.note.startswith("refused"):
             self._set_mode(COOPERATIVE)  # the coordinator kept this arm: the others cannot carry the load
         return None
 
@@ -229,7 +240,7 @@ class ArmModuleCore:
             # (46) does not model the object: a move would drag it, or sag under it.
             raise InputError("tool target refused: the gripper holds the object (release it, or join the group)")
         self.check_target(X)
-        t0 = self.last_state_ns * 1e-9
+        t0 = seconds(self.last_state_ns)
         start = self._desired(t0)
         dist = float(np.linalg.norm(X.translation - start.position))
         angle = float(np.linalg.norm(pin.log3(start.rotation.T @ X.rotation)))
@@ -246,7 +257,7 @@ class ArmModuleCore:
 
     def _independent(self, ns: int) -> StepResult:
         """(45)-(46): the tool frame follows its own move; F_s,i = 0."""
-        psi = resolved_acceleration(self.model, self._desired(ns * 1e-9), self.modes.kp, self.modes.kv)
+        psi = resolved_acceleration(self.model, self._desired(seconds(ns)), self.modes.kp, self.modes.kv)
         tau, tau_m = arm_torques(self.model, psi, np.zeros(6), self.posture)
         if not np.all(np.isfinite(tau)):
             return self._hold(self.model.q.copy(), self.model.v.copy(), "independent law gave a non-finite torque")
@@ -274,16 +285,17 @@ class ArmModuleCore:
         if not np.all(np.isfinite(tau)):
             return self._hold(q, v, "law gave a non-finite torque")
         self.tau_m = tau_m
-        self.mode = "cooperative"
-        return StepResult(tau, "cooperative")
+        self.mode = COOPERATIVE
+        return StepResult(tau, COOPERATIVE)
 
     def _hold(self, q, v, reason: str) -> StepResult:
-        if self.mode != "hold":
+        if self.mode != HOLD:
             self.q_hold = q.copy()
-        self.mode = "hold"
+        self.mode = HOLD
+        self.hold_steps[reason] = self.hold_steps.get(reason, 0) + 1
         tau = hold_torque(self.model, self.q_hold, self.hold_kp, self.hold_kv)
         self.tau_m = tau
-        return StepResult(tau, "hold", reason)
+        return StepResult(tau, HOLD, reason)
 
     def capacity(self) -> np.ndarray:
         """alpha of (32) for the 6 wrench directions of the grasp frame (world

@@ -22,14 +22,14 @@ from std_srvs.srv import SetBool
 
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
 from coord_common.cell import initial_joint_positions
-from coord_common.ros_io import (
+from coord_common.modes import HOLD
+from coord_ros.params import declare_scenario, declare_settle, declare_timing, declare_validated, positive
+from coord_ros.peers import PeerGate
+from coord_ros.rejections import Rejections
+from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
-    Throttle,
-    declare_scenario,
-    declare_timing,
-    declare_validated,
     msg_to_group,
     msg_to_pose,
     msg_to_vec6,
@@ -54,31 +54,16 @@ class ArmModuleNode(Node):
         )
         timing = declare_timing(self)
         stale = declare_validated(
-            self,
-            "stale_after_s",
-            0.05,
-            "realtime: coordinator output older than this is stale",
-            lambda v: None if v > 0 else "must be > 0",
+            self, "stale_after_s", 0.05, "realtime: coordinator output older than this is stale", positive
         )
         self.timeout = declare_validated(
-            self,
-            "command_timeout_s",
-            0.2,
-            "lockstep: wall time to wait for the coordinator's output",
-            lambda v: None if v > 0 else "must be > 0",
+            self, "command_timeout_s", 0.2, "lockstep: wall time to wait for the coordinator's output", positive
         )
-        self.settle = declare_validated(
-            self,
-            "start_settle_s",
-            0.2,
-            "wall time to let discovery settle",
-            lambda v: None if v >= 0 else "must be >= 0",
-        )
+        self.gate = PeerGate(declare_settle(self, 0.2))
         q_rest = initial_joint_positions(scn, self.arm)
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm
-        self._log = Throttle(1.0)
-        self.rejected = 0
+        self.rejections = Rejections(self.get_logger())
         self.contact_pub = self.create_publisher(Odometry, topic(a, "contact_odom"), CONTROL_QOS)
         self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
         # Capacities alpha (32) at a low rate: force along / moment about world x, y, z (N, N*m).
@@ -95,7 +80,6 @@ class ArmModuleNode(Node):
         self._odom = Odometry()
         self._cmd = Float64MultiArray()
         self._pending_since = None
-        self._ready_since = None
         self._last_mode = None
         # Mode switching (45)-(46), docs/modes.md.
         self.mode_pub = self.create_publisher(String, topic(a, "mode"), STATE_QOS)
@@ -111,16 +95,12 @@ class ArmModuleNode(Node):
     def _poll(self) -> None:
         now = time.monotonic()
         if self.cmd_pub is None:
-            ok = (
+            ready = (
                 self.psi_sub.get_publisher_count() >= 1
                 and self.fs_sub.get_publisher_count() >= 1
                 and self.contact_pub.get_subscription_count() >= 1
             )
-            if not ok:
-                self._ready_since = None
-            elif self._ready_since is None:
-                self._ready_since = now
-            elif now - self._ready_since >= self.settle:
+            if self.gate.update(ready, now):
                 self.cmd_pub = self.create_publisher(
                     Float64MultiArray, topic(self.arm, "effort_controller/commands"), CONTROL_QOS
                 )
@@ -154,10 +134,7 @@ class ArmModuleNode(Node):
             X = msg_to_pose(msg.pose)
             T = self.core.set_target(X)
         except (InputError, ValueError) as exc:
-            self.rejected += 1
-            n = self._log("tool_target")
-            if n:
-                self.get_logger().error(f"rejected /{self.arm}/tool_target ({exc}); the arm keeps its target [{n}x]")
+            self.rejections.reject(f"/{self.arm}/tool_target", exc, "the arm keeps its target")
             return
         self.get_logger().info(f"moving to the tool target in {T:.2f} s")
 
@@ -179,10 +156,7 @@ class ArmModuleNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def _reject(self, what: str, exc: Exception) -> None:
-        self.rejected += 1
-        n = self._log(what)
-        if n:
-            self.get_logger().error(f"rejected {what} ({exc}); the last safe command stays in force [{n}x]")
+        self.rejections.reject(what, exc, "the last safe command stays in force")
 
     def _on_joint_state(self, msg: JointState) -> None:
         try:
@@ -190,7 +164,7 @@ class ArmModuleNode(Node):
             ns = stamp_ns(msg.header.stamp)
             res = self.core.on_joint_state(ns, q, v)
         except InputError as exc:
-            self._reject("joint_states", exc)
+            self._reject(f"/{self.arm}/joint_states", exc)
             return
         X, tw = self.core.contact_state()
         odom_fill(self._odom, ns, f"{self.arm}/tool", X, tw)
@@ -225,7 +199,7 @@ class ArmModuleNode(Node):
         try:
             res = self.core.on_command(ns, psi, fs)
         except InputError as exc:
-            self._reject("coordinator command", exc)
+            self._reject(f"/{self.arm}/psi, f_s", exc)
             return
         self._publish_mode()
         self._send(res)
@@ -237,7 +211,7 @@ class ArmModuleNode(Node):
         self._pending_since = None
         if res.mode != self._last_mode:
             text = f"mode {res.mode}" + (f": {res.reason}" if res.reason else "")
-            if res.mode == "hold":
+            if res.mode == HOLD:
                 self.get_logger().warning(text)
             else:
                 self.get_logger().info(text)
@@ -247,7 +221,7 @@ class ArmModuleNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from coord_common.node_main import spin_node
+    from coord_ros.node_main import spin_node
 
     return spin_node(ArmModuleNode, argv)
 

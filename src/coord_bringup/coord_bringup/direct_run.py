@@ -1,8 +1,13 @@
-"""Closed loop without middleware: coordinator law + arm laws driving PyBullet
-directly from Python, one process, no delay. The reference the ROS 2 graph is
-compared with, and the check that the control core is right.
+"""The nodes' own cores wired synchronously to the PyBullet cell, without
+middleware: the arm modules (ArmModuleCore), the coordinator (CoordinatorCore),
+the sequencer's schedule (Sequence) and the evaluator, called in the order their
+messages flow in the graph, as a Drake diagram wires its systems. In lockstep the
+ROS 2 graph computes exactly this (docs/timing.md); here it runs in one process.
 
-    python -m coord_sim_bridge.direct_run config/scenarios/two_arm_transport.yaml --out out/direct
+    python -m coord_bringup.direct_run config/scenarios/two_arm_transport.yaml --out out/direct
+
+With `--command-delay-steps 0` each arm applies the coordinator's output of the
+same step (no transport delay): the law itself, as (22) describes it.
 """
 
 from __future__ import annotations
@@ -15,83 +20,213 @@ import time
 
 import numpy as np
 
-from coord_arm_module.arm_law import PostureGains, arm_torques
-from coord_common.arm_model import ArmModel
+from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
+from coord_bringup.sequence import Sequence
 from coord_common.cell import initial_joint_positions
-from coord_common.config import ConfigError, Scenario, load_scenario
-from coord_common.distribution import capacity_alpha
-from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
+from coord_common.config import ConfigError, Scenario
+from coord_common.modes import OUT
+from coord_common.scenario_checks import load_checked_scenario
+from coord_common.se3 import wire_roundtrip
+from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator import CoordinatorCore
-from coord_sim_bridge.report import RunLog, evaluate_sample, summarize, write_outputs
+from coord_eval.evaluator import Evaluator
+from coord_eval.report import build_report, write_outputs
 from coord_sim_bridge.sim import PyBulletCell
 
 
+class DirectGraph:
+    """One step of the graph at a time: joint states to the arm modules, contact
+    states to the coordinator, its group notice and commands back, the schedule's
+    events of this step, torques to the cell, truth to the evaluator."""
+
+    def __init__(self, scenario: Scenario, command_delay_steps: int = 1, initial_offset: np.ndarray | None = None):
+        self.scenario = scn = scenario
+        self.names = scn.arm_names
+        self.clock = StepClock(scn.dt)
+        q0 = {a: initial_joint_positions(scn, a) for a in self.names}
+        self.arms = {
+            a: ArmModuleCore(scn, a, lockstep=True, q_rest=q0[a], command_delay_steps=command_delay_steps)
+            for a in self.names
+        }
+        self.coordinator = CoordinatorCore(scn)
+        self.sequence = Sequence(scn)
+        self.cell = PyBulletCell(scn, q0, gui=scn.sim.gui)
+        self.evaluator = Evaluator(scn, command_lag_steps=1 + command_delay_steps)
+        if initial_offset is not None:  # watch the error decay from an offset start
+            for law in [self.coordinator.law]:
+                law.trajectory = law.trajectory.moved(np.asarray(initial_offset, dtype=float))
+            self.evaluator.traj = self.coordinator.law.trajectory
+        self.capacity_every = max(1, int(round(scn.distribution.capacity_period_s / scn.dt)))
+        self.k = 0
+        self._states = 0
+        self._group_version = -1
+        self._modes = {a: self.arms[a].control_mode for a in self.names}
+        self.switches: list[dict] = []
+        self._grips: list = []  # gripper calls of the last step, served in this one
+        self.missed_steps = 0
+        self.cycle_s: list[float] = []
+        for a in self.names:
+            if scn.arms[a].grasped:
+                self.cell.attach(a)
+        for a in self.names:  # the grasp state, as the bridge latches it at start
+            self._grasp_state(a)
+        self._deliver_group()
+        self._truth(0)
+
+    # ------------------------------------------------------------------ messages
+    def _grasp_state(self, arm: str) -> None:
+        attached = self.cell.is_attached(arm)
+        self.arms[arm].on_grasp_state(attached)
+        self.coordinator.on_grasp_state(arm, attached)
+        self.evaluator.set_attached(arm, attached)
+
+    def _publish_mode(self, arm: str) -> None:
+        """An arm module's /<arm>/mode, to the coordinator (and the report) when it changed."""
+        mode = self.arms[arm].control_mode
+        if mode != self._modes[arm]:
+            self.switches.append({"time": self.evaluator.now(), "arm": arm, "from": self._modes[arm], "to": mode})
+            self._modes[arm] = mode
+            self.coordinator.on_mode(arm, mode)
+            self._deliver_group()
+
+    def _deliver_group(self) -> dict[str, StepResult]:
+        """/coordinator/group, when it changed: to every arm module and the evaluator."""
+        group = self.coordinator.group
+        results: dict[str, StepResult] = {}
+        if group.version == self._group_version:
+            return results
+        self._group_version = group.version
+        status = group.group_status()
+        self.evaluator.add_group(group.stamp, tuple(a for a in self.names if status[a]["status"] != OUT))
+        for a, st in status.items():
+            res = self.arms[a].on_group(GroupNotice(group.stamp, st["status"], st["can_leave"], st["note"]))
+            self._publish_mode(a)
+            if res is not None:
+                results[a] = res
+        return results
+
+    def _play_schedule(self, t: float) -> None:
+        # The gripper is the cell's: in the graph the bridge serves the call between its
+        # steps, so a grasp sent in step k closes before the physics of step k + 1.
+        for ev, out in self._grips:
+            out.success, out.message = self.cell.grip(ev.arm, bool(ev.value))
+            self._grasp_state(ev.arm)
+        self._grips = []
+        for ev in self.sequence.due(t):
+            out = self.sequence.record(t, ev)
+            arm = self.arms[ev.arm]
+            if ev.action == "target":
+                try:
+                    arm.set_target(wire_roundtrip(self.sequence.target_of(ev)))
+                    out.success, out.message = True, "target sent"
+                except InputError as exc:  # the node logs it; the sequencer only sent it
+                    out.success, out.message = True, f"target sent (rejected by the arm module: {exc})"
+            elif ev.action == "grasp":
+                self._grips.append((ev, out))
+            else:
+                out.success, out.message = arm.request_cooperative(bool(ev.value))
+            self._publish_mode(ev.arm)
+
+    def _truth(self, k: int) -> None:
+        ns = self.clock.stamp(k)
+        X, tw = self.cell.object_state()
+        self.evaluator.add_truth(ns, wire_roundtrip(X), tw)
+        for a in self.names:
+            self.evaluator.add_grasp_wrench(ns, a, self.cell.grasp_wrench(a))
+
+    # ------------------------------------------------------------------ a step
+    def step(self) -> None:
+        ns = self.clock.stamp(self.k)
+        c0 = time.perf_counter()
+        results: dict[str, StepResult | None] = {}
+        contacts = {}
+        for a in self.names:
+            q, v, _ = self.cell.joint_state(a)
+            self.coordinator.on_joint_state(a, q, v)
+            results[a] = self.arms[a].on_joint_state(ns, q, v)
+            X, twist = self.arms[a].contact_state()
+            contacts[a] = (wire_roundtrip(X), twist)  # as /<arm>/contact_odom carries it
+            self._publish_mode(a)
+        out = None
+        for a in self.names:
+            out = self.coordinator.on_contact(a, ns, *contacts[a]) or out
+        if self._states % self.capacity_every == 0:  # capacities (32) after the contact states
+            for a in self.names:
+                self.coordinator.on_capacity(a, self.arms[a].capacity())
+        self._states += 1
+        for a, res in self._deliver_group().items():
+            results[a] = res
+        if out is not None:
+            members = self.coordinator.members
+            fi = np.zeros(6 * len(self.names))
+            for i, a in enumerate(members):
+                psi, f_s = out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6]
+                self.evaluator.add_command(ns, a, f_s)
+                fi[6 * self.names.index(a) : 6 * self.names.index(a) + 6] = out.f_internal[6 * i : 6 * i + 6]
+                res = self.arms[a].on_command(ns, psi, f_s)
+                self._publish_mode(a)
+                if res is not None:
+                    results[a] = res
+            self.evaluator.add_internal_force(ns, fi)
+        # The sequencer acts on /clock of this step: its calls land while the step is
+        # under way, and take effect from the next stamp on.
+        self._play_schedule(seconds(ns))
+        for a in self.names:
+            res = results.get(a)
+            if res is None:  # nothing answered this state: the graph would time out here
+                self.missed_steps += 1
+                res = self.arms[a].on_timeout()
+            self.cell.apply_torques(a, res.tau)
+        self.cycle_s.append(time.perf_counter() - c0)
+        self.cell.step()
+        self.k += 1
+        self._truth(self.k)
+        for a in self.names:
+            self.evaluator.add_applied_torque(self.clock.stamp(self.k), a, self.cell.arms[a]["applied"].copy())
+        self.evaluator.drain()
+
+    def close(self) -> None:
+        self.cell.close()
+
+    def sim_stats(self, wall_s: float) -> dict:
+        cyc = np.asarray(self.cycle_s) if self.cycle_s else np.zeros(1)
+        return {
+            "steps": self.k,
+            "missed_steps": self.missed_steps,
+            "rejected_commands": 0,
+            **self.cell.actuation_summary(),
+            "wall_time_s": wall_s,
+            "cycle_median_us": float(np.median(cyc) * 1e6),
+            "cycle_p99_us": float(np.percentile(cyc, 99) * 1e6),
+        }
+
+
 def run(
-    scenario: Scenario, duration: float | None = None, progress: bool = False, initial_offset: np.ndarray | None = None
-) -> tuple[RunLog, dict]:
-    """Run the scenario; `initial_offset` (6: position, rotation vector) moves the
-    desired trajectory's start away from the object, to watch the error decay."""
-    names = scenario.arm_names
-    arms = {a: ArmModel(scenario.arms[a], scenario.gravity) for a in names}
-    q0 = {a: initial_joint_positions(scenario, a, arms[a]) for a in names}
-    ctrl = scenario.controller
-    postures = {a: PostureGains(q0[a].copy(), ctrl.posture_kp, ctrl.posture_kv, ctrl.damping) for a in names}
-    core = CoordinatorCore(scenario)
-    coord = core.law
-    if initial_offset is not None:
-        coord.trajectory = coord.trajectory.moved(np.asarray(initial_offset, dtype=float))
-    truth = ObjectModel.for_arms(scenario, names)
-    capacity_every = max(1, int(round(scenario.distribution.capacity_period_s / scenario.dt)))
-    tau_m = {a: np.zeros(arms[a].n) for a in names}
-    cell = PyBulletCell(scenario, q0, gui=scenario.sim.gui)
-    for a in names:
-        cell.attach(a)
-    log = RunLog()
-    T = scenario.duration if duration is None else duration
-    n_steps = int(round(T / scenario.dt))
+    scenario: Scenario,
+    duration: float | None = None,
+    progress: bool = False,
+    initial_offset: np.ndarray | None = None,
+    command_delay_steps: int = 1,
+):
+    """Run the scenario; returns (RunLog, report). `initial_offset` (6: position,
+    rotation vector) moves the desired trajectory's start away from the object, to
+    watch the error decay."""
+    graph = DirectGraph(scenario, command_delay_steps, initial_offset)
+    n_steps = graph.clock.steps_in(scenario.duration if duration is None else duration)
     wall0 = time.perf_counter()
-    cycle = []
     try:
         for k in range(n_steps):
-            t = k * scenario.dt
-            c0 = time.perf_counter()
-            for a in names:
-                q, v, _ = cell.joint_state(a)
-                arms[a].update(q, v)
-                core.on_joint_state(a, q, v)
-            if k % capacity_every == 0:  # the arms' capacities (32), from the last step's tau_im
-                for a in names:
-                    core.on_capacity(a, capacity_alpha(arms[a].J, tau_m[a], arms[a].torque_limits))
-            ns = k * int(round(scenario.dt * 1e9))
-            for a in names:
-                out = core.on_contact(a, ns, arms[a].tool_pose, arms[a].tool_twist)
-            for i, a in enumerate(names):
-                tau, tau_m[a] = arm_torques(
-                    arms[a], out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6], postures[a]
-                )
-                cell.apply_torques(a, tau)
-            cycle.append(time.perf_counter() - c0)
-            cell.step()
-            # Evaluate against the simulator's state after the step.
-            X, tw = cell.object_state()
-            d = coord.trajectory.sample(t + scenario.dt)
-            truth.update(
-                root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
-            )
-            W = np.concatenate([cell.grasp_wrench(a) for a in names])
-            margin = cell.torque_margin()
-            evaluate_sample(log, t + scenario.dt, X, truth, d, W, out.f_s, out.f_internal, margin)
+            graph.step()
             if progress and (k + 1) % max(1, n_steps // 10) == 0:
-                e = np.linalg.norm(log.pos_err[-1])
-                print(f"  t = {t + scenario.dt:6.2f} s  |e_p| = {e * 1e3:8.4f} mm", file=sys.stderr, flush=True)
+                log = graph.evaluator.log
+                e = np.linalg.norm(log.pos_err[-1]) if log.pos_err else float("nan")
+                print(f"  t = {seconds(graph.clock.stamp(k + 1)):6.2f} s  |e_p| = {e * 1e3:8.4f} mm", file=sys.stderr)
     finally:
-        sat_steps = sum(cell.arms[a]["saturated_steps"] for a in names)
-        torques = cell.torque_summary()
-        cell.close()
-    wall = time.perf_counter() - wall0
-    cycle_us = {"median": float(np.median(cycle) * 1e6), "p99": float(np.percentile(cycle, 99) * 1e6)}
-    report = summarize(scenario, log, "direct", wall, sat_steps, 0, cycle_us, torques)
-    return log, report
+        graph.close()
+    stats = graph.sim_stats(time.perf_counter() - wall0)
+    events = [o.report_entry() for o in graph.sequence.outcomes]
+    report = build_report(scenario, graph.evaluator, "direct", stats, graph.switches, events)
+    return graph.evaluator.log, report
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -100,25 +235,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None, help="output folder (default out/<scenario>/direct)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--command-delay-steps", type=int, choices=(0, 1), default=1)
     args = ap.parse_args(argv)
     try:
-        scenario = load_scenario(args.scenario, args.overrides)
+        scenario = load_checked_scenario(args.scenario, args.overrides)
     except ConfigError as exc:
-        print(f"error: bad scenario: {exc}", file=sys.stderr)
-        return 2
-    if scenario.schedule or any(a.start_mode != "cooperative" for a in scenario.arms.values()):
-        print(
-            f"error: {scenario.name} switches modes (a schedule, or arms starting independent); the direct "
-            "runner runs a fixed cooperative group only: run it on the graph (scripts/demo.sh SCENARIO)",
-            file=sys.stderr,
-        )
+        print(f"error: {exc.in_file(args.scenario).one_line()}", file=sys.stderr)
         return 2
     out_dir = args.out or os.path.join("out", scenario.name, "direct")
     print(
         f"running {scenario.name} ({len(scenario.arms)} arms, dt = {scenario.dt * 1e3:g} ms) without middleware",
         file=sys.stderr,
     )
-    log, report = run(scenario, args.duration, progress=True)
+    log, report = run(scenario, args.duration, progress=True, command_delay_steps=args.command_delay_steps)
     write_outputs(out_dir, log, report, scenario)
     print(json.dumps(report, indent=2))
     return 0

@@ -27,6 +27,18 @@ class Outcome:
     def as_expected(self) -> bool:
         return self.success is not None and self.success == (self.expect == "ok")
 
+    def report_entry(self) -> dict:
+        """The outcome as report.json's `schedule_events` lists it."""
+        return {
+            "time": self.time,
+            "arm": self.arm,
+            "action": self.action,
+            "value": self.value,
+            "expect": self.expect,
+            "success": bool(self.success),
+            "message": self.message,
+        }
+
 
 class Sequence:
     def __init__(self, scenario: Scenario):
@@ -54,4 +66,5 @@ class Sequence:
 
     @property
     def finished(self) -> bool:
-        return self.next == len(self.events) and all(o.success is not None for o in self.outcomes)
+        """Every event sent and answered."""
+        return len(self.outcomes) == len(self.events) and all(o.success is not None for o in self.outcomes)

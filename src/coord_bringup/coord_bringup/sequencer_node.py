@@ -15,17 +15,18 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
-from coord_common.ros_io import (
+from coord_bringup.sequence import Outcome, Sequence
+from coord_common.stamps import seconds
+from coord_ros.params import declare_scenario
+from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
-    declare_scenario,
     pose_to_msg,
     set_stamp,
     stamp_ns,
     topic,
 )
-from coord_coordinator.sequence import Outcome, Sequence
 
 
 class SequencerNode(Node):
@@ -43,7 +44,7 @@ class SequencerNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         ns = stamp_ns(msg.clock)
-        t = ns * 1e-9
+        t = seconds(ns)
         for ev in self.seq.due(t):
             out = self.seq.record(t, ev)
             if ev.action == "target":
@@ -91,7 +92,7 @@ class SequencerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from coord_common.node_main import spin_node
+    from coord_ros.node_main import spin_node
 
     return spin_node(SequencerNode, argv)
 

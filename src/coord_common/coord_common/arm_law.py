@@ -25,12 +25,19 @@ from coord_common.trajectory import PoseSample, pose_error
 
 @dataclass
 class PostureGains:
-    """Null-space posture task of a redundant arm (ignored for 6 joints)."""
+    """Null-space posture task of a redundant arm (ignored for 6 joints), and the
+    damping lambda of the inverse. Values: `controller.posture_*` of the scenario."""
 
     rest: np.ndarray
-    kp: float = 25.0
-    kv: float = 10.0
-    damping: float = 1e-6  # lambda of the damped inverse
+    kp: float
+    kv: float
+    damping: float
+
+
+def posture_gains(scenario, rest: np.ndarray) -> PostureGains:
+    """The scenario's posture gains about `rest` (the arm's initial posture)."""
+    c = scenario.controller
+    return PostureGains(np.array(rest, dtype=float), c.posture_kp, c.posture_kv, c.damping)
 
 
 def generalized_inverse(arm: ArmModel, damping: float) -> np.ndarray:
@@ -53,12 +60,17 @@ def joint_acceleration(arm: ArmModel, psi: np.ndarray, posture: PostureGains) ->
     return qdd
 
 
+def own_torque(arm: ArmModel, psi: np.ndarray, posture: PostureGains) -> np.ndarray:
+    """tau_im = M_i thetadd_i + N_i: the part of (44) that moves the arm itself
+    (what (32) subtracts from the limits, and what the torque-limited QP predicts)."""
+    return arm.M @ joint_acceleration(arm, psi, posture) + arm.N
+
+
 def arm_torques(
     arm: ArmModel, psi: np.ndarray, f_s: np.ndarray, posture: PostureGains
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(tau_i, tau_im) of (44): the whole torque, and tau_im = M_i thetadd_i + N_i,
-    the part that moves the arm itself (what (32) subtracts from the limits)."""
-    tau_m = arm.M @ joint_acceleration(arm, psi, posture) + arm.N
+    """(tau_i, tau_im) of (44): the whole torque, and tau_im (`own_torque`)."""
+    tau_m = own_torque(arm, psi, posture)
     return tau_m + arm.J.T @ f_s, tau_m
 
 

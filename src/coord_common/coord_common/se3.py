@@ -44,6 +44,30 @@ def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     return np.array([q.x, q.y, q.z, q.w])
 
 
+def pose_to_wire(X: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+    """A pose as messages carry it: position and unit quaternion (x, y, z, w)."""
+    q = pin.Quaternion(X.rotation)
+    return X.translation.copy(), np.array([q.x, q.y, q.z, q.w])
+
+
+def pose_from_wire(position, quat_xyzw) -> pin.SE3:
+    """The pose of `pose_to_wire`'s form; ValueError unless the quaternion is finite
+    and of norm 1 within 1e-3 (it is then normalized)."""
+    x, y, z, w = (float(c) for c in quat_xyzw)
+    q = pin.Quaternion(w, x, y, z)
+    n = q.norm()
+    if not (np.isfinite(n) and abs(n - 1.0) < 1e-3):
+        raise ValueError(f"orientation quaternion has norm {n:.6g}, expected 1")
+    q.normalize()
+    return pin.SE3(q.toRotationMatrix(), np.array([float(c) for c in position]))
+
+
+def wire_roundtrip(X: pin.SE3) -> pin.SE3:
+    """X as a subscriber receives it (what a runner without middleware applies where
+    the graph sends a pose, so that both compute the same numbers)."""
+    return pose_from_wire(*pose_to_wire(X))
+
+
 def make_pose(position: np.ndarray, rotation: np.ndarray) -> pin.SE3:
     return pin.SE3(np.asarray(rotation, dtype=float), np.asarray(position, dtype=float))
 

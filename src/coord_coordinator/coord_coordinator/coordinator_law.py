@@ -12,6 +12,7 @@ generalized acceleration, so that M_o a + N_o is exact.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,12 +20,22 @@ import numpy as np
 from coord_common.distribution import (
     block_diag,
     internal_force,
-    joint_space_distribution,
     squeeze_request,
     weighted_pinv,
 )
 from coord_common.object_model import ObjectModel, root_acceleration_from_world, root_pose, root_world_velocity
 from coord_common.trajectory import SE3Trajectory, pose_error
+
+# (G, P, f, psi, F_Ic) -> F with G F = f: a split of f other than G_P^+ f.
+Distributor = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def check_weights(P: np.ndarray, n: int) -> None:
+    """P of (30): a 6k diagonal (1-D) or a 6k x 6k SPD matrix; ValueError otherwise."""
+    if P.shape not in ((n,), (n, n)):
+        raise ValueError(f"P must be {n} (diagonal) or {n}x{n}, got {P.shape}")
+    if not np.all(np.isfinite(P)) or (P.ndim == 1 and np.any(P <= 0.0)):
+        raise ValueError("P must be finite and positive definite")
 
 
 @dataclass
@@ -58,24 +69,9 @@ class CoordinatorLaw:
         self.trajectory = trajectory
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
-        self.set_weights(P)
-        # Replaces G_P^+ f when set: (G, f, psi, F_Ic) -> F (joint-space or torque-limited).
-        self.distributor = None
+        check_weights(P, 6 * model.k)
+        self.P = P  # the configured weights of (30); a caller may pass others per step
         self.squeeze_pairs = list(squeeze_pairs or [])
-
-    def set_weights(self, P: np.ndarray) -> None:
-        """Replace P (a 6k diagonal or a 6k x 6k SPD matrix) of G_P^+ (30)."""
-        n = 6 * self.model.k
-        if P.shape not in ((n,), (n, n)):
-            raise ValueError(f"P must be {n} (diagonal) or {n}x{n}, got {P.shape}")
-        if not np.all(np.isfinite(P)) or (P.ndim == 1 and np.any(P <= 0.0)):
-            raise ValueError("P must be finite and positive definite")
-        self.P = P
-
-    def set_joint_space(self, Jsharp_m: np.ndarray, P_joint: np.ndarray) -> None:
-        """Distribute in joint-torque space (34)-(35) from now on, with the stacked
-        arms' generalized inverse J_m^# (block diagonal) and joint weights P_joint."""
-        self.distributor = lambda G, f, psi, F_Ic: joint_space_distribution(G, Jsharp_m, P_joint, f)
 
     def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
         """a (root axes) and the world-axes error e, ed at time t."""
@@ -104,12 +100,16 @@ class CoordinatorLaw:
         t: float,
         q: np.ndarray,
         v: np.ndarray,
+        P: np.ndarray | None = None,
+        distribute: Distributor | None = None,
         load_scale: float = 1.0,
         pair_scales: np.ndarray | None = None,
     ) -> CoordinatorOutput:
-        """psi and F_s at time t. `load_scale` < 1 takes only that part of the
-        object's load (a group taking it up from a support); `pair_scales` ramps
-        the squeezes of arms joining or leaving."""
+        """psi and F_s at time t. `P` replaces the configured weights for this step
+        (capacity weights, or a share ramp); `distribute` replaces G_P^+ f (41) by
+        another split of f; `load_scale` < 1 takes only that part of the object's
+        load (a group taking it up from a support); `pair_scales` ramps the
+        squeezes of arms joining or leaving."""
         m = self.model
         m.update(q, v)
         a, e, ed = self.desired_acceleration(t, q, v)
@@ -119,10 +119,11 @@ class CoordinatorLaw:
         f = m.mass_matrix() @ a + m.nonlinear_effects()
         if load_scale != 1.0:
             f, F_Ic = load_scale * f, load_scale * F_Ic
-        if self.distributor is None:
-            f_s = weighted_pinv(G, self.P) @ f + F_Ic  # (41)
+        P = self.P if P is None else P
+        if distribute is None:
+            f_s = weighted_pinv(G, P) @ f + F_Ic  # (41)
         else:
-            f_s = self.distributor(G, f, psi, F_Ic) + F_Ic
+            f_s = distribute(G, P, f, psi, F_Ic) + F_Ic
         return CoordinatorOutput(psi, f_s, e, ed, a, F_Ic, dropped)
 
 

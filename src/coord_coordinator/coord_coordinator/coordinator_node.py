@@ -19,13 +19,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 
 from coord_common.arm_model import order_joint_state
-from coord_common.ros_io import (
+from coord_common.stamps import seconds
+from coord_coordinator.coordinator import CoordinatorCore
+from coord_ros.params import declare_scenario, declare_validated
+from coord_ros.rejections import Rejections, Throttle
+from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
-    Throttle,
-    declare_scenario,
-    declare_validated,
     group_to_msg,
     msg_to_pose,
     msg_to_vec6,
@@ -34,7 +35,6 @@ from coord_common.ros_io import (
     topic,
     vec6_to_msg,
 )
-from coord_coordinator.coordinator import CoordinatorCore
 
 
 class CoordinatorNode(Node):
@@ -51,7 +51,7 @@ class CoordinatorNode(Node):
         self.core = CoordinatorCore(scn, source)
         self.names = self.core.all_arms
         self._log = Throttle(1.0)
-        self.rejected = 0
+        self.rejections = Rejections(self.get_logger())
         self.psi_pub, self.fs_pub = {}, {}
         for a in self.names:
             self.psi_pub[a] = self.create_publisher(AccelStamped, topic(a, "psi"), CONTROL_QOS)
@@ -68,7 +68,7 @@ class CoordinatorNode(Node):
         self.group_pub = self.create_publisher(DiagnosticArray, "/coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
-        if self.core.method in ("joint_space", "qp"):
+        if self.core.split.arm_states is not None:
             for a in self.names:
                 self.create_subscription(
                     JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
@@ -90,10 +90,7 @@ class CoordinatorNode(Node):
                 raise ValueError("non-finite pose or twist")
             return stamp_ns(msg.header.stamp), X, tw
         except ValueError as exc:
-            self.rejected += 1
-            n = self._log(what)
-            if n:
-                self.get_logger().error(f"rejected {what} ({exc}) [{n}x]")
+            self.rejections.reject(what, exc)
             return None
 
     def _on_contact(self, arm: str, msg: Odometry) -> None:
@@ -103,9 +100,7 @@ class CoordinatorNode(Node):
         try:
             out = self.core.on_contact(arm, *parsed)
         except ValueError as exc:
-            self.rejected += 1
-            if self._log(f"order_{arm}"):
-                self.get_logger().error(f"rejected /{arm}/contact_odom ({exc})")
+            self.rejections.reject(f"/{arm}/contact_odom", exc)
             return
         self._publish(parsed[0], out)
 
@@ -114,42 +109,38 @@ class CoordinatorNode(Node):
             changed = self.core.on_capacity(arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
             self._publish_group()
             if changed and self._log("weights"):
-                self.get_logger().info(f"P from capacities (diagonal): {np.round(self.core.law.P, 6).tolist()}")
+                self.get_logger().info(f"P from capacities (diagonal): {np.round(self.core.weights, 6).tolist()}")
         except ValueError as exc:
-            self.rejected += 1
-            if self._log(f"capacity_{arm}"):
-                self.get_logger().error(f"rejected /{arm}/capacity ({exc})")
+            self.rejections.reject(f"/{arm}/capacity", exc)
 
     def _on_mode(self, arm: str, msg: String) -> None:
         try:
             self.core.on_mode(arm, msg.data)
         except ValueError as exc:
-            self.rejected += 1
-            if self._log(f"mode_{arm}"):
-                self.get_logger().error(f"rejected /{arm}/mode ({exc})")
+            self.rejections.reject(f"/{arm}/mode", exc)
         self._publish_group()
 
     def _on_grasp(self, arm: str, msg: Bool) -> None:
         self.core.on_grasp_state(arm, msg.data)
 
     def _publish_group(self) -> None:
-        if self.core.group_version == self._group_version:
+        group = self.core.group
+        if group.version == self._group_version:
             return
-        self._group_version = self.core.group_version
+        self._group_version = group.version
         msg = DiagnosticArray()
-        status = self.core.group_status()
-        group_to_msg(msg, self.core.group_stamp, status)
+        status = group.group_status()
+        group_to_msg(msg, group.stamp, status)
         self.group_pub.publish(msg)
         text = ", ".join(f"{a} {st['status']}" for a, st in status.items())
-        self.get_logger().info(f"group at t = {self.core.group_stamp * 1e-9:.3f} s: {text}")
+        self.get_logger().info(f"group at t = {seconds(group.stamp):.3f} s: {text}")
 
     def _on_js(self, arm: str, msg: JointState) -> None:
         try:
-            q, v = order_joint_state(self.core.arm_models[arm].joint_names, msg.name, msg.position, msg.velocity)
+            joint_names = self.core.split.arm_states.models[arm].joint_names
+            q, v = order_joint_state(joint_names, msg.name, msg.position, msg.velocity)
         except ValueError as exc:
-            self.rejected += 1
-            if self._log(f"js_{arm}"):
-                self.get_logger().error(f"rejected /{arm}/joint_states ({exc})")
+            self.rejections.reject(f"/{arm}/joint_states", exc)
             return
         self.core.on_joint_state(arm, q, v)
 
@@ -190,7 +181,7 @@ class CoordinatorNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from coord_common.node_main import spin_node
+    from coord_ros.node_main import spin_node
 
     return spin_node(CoordinatorNode, argv)
 

@@ -1,6 +1,5 @@
 """Evaluation of a run against the simulator's own state: time series,
-report.json, timeseries.csv and tracking.png (ROS-free; shared by the direct
-runner and the ROS 2 recorder)."""
+report.json, timeseries.csv and the plots (ROS-free; shared by every runner)."""
 
 from __future__ import annotations
 
@@ -243,6 +242,55 @@ def switch_metrics(log: RunLog, switches: list[dict], window_s: float, settle_s:
         "torque_step_within_bound": bool(max(jumps) <= bound_Nm) if jumps else None,
         "max_torque_step_between_switches_Nm": float(steps[outside].max()) if outside.any() else None,
     }
+
+
+def build_report(
+    scenario: Scenario,
+    evaluator,
+    runner: str,
+    sim: dict,
+    switches: list[dict] | None = None,
+    events: list[dict] | None = None,
+) -> dict:
+    """report.json of a run: `evaluator` (coord_eval.evaluator.Evaluator) holds the
+    evaluated steps; `sim` the simulator's counters (wall_time_s, steps,
+    missed_steps, cycle_median_us, cycle_p99_us, rejected_commands and the cell's
+    actuation summary); `switches` the arms' mode changes; `events` the outcomes of
+    the scenario's schedule."""
+    report = summarize(
+        scenario,
+        evaluator.log,
+        runner,
+        sim["wall_time_s"],
+        sim["saturated_steps"],
+        sim["missed_steps"],
+        {"median": sim["cycle_median_us"], "p99": sim["cycle_p99_us"]},
+        {
+            "rejected_commands": sim["rejected_commands"],
+            "steps": sim["steps"],
+            "torque_limit_margin_min": sim["torque_limit_margin_min"],
+            "joint_torque_rms_Nm": sim.get("joint_torque_rms_Nm"),
+            "joint_torque_peak_fraction": sim.get("joint_torque_peak_fraction"),
+        },
+    )
+    if scenario.schedule:
+        modes = scenario.modes
+        report.update(
+            switch_metrics(
+                evaluator.log,
+                list(switches or []),
+                window_s=0.5,
+                settle_s=modes.transition_s + 0.1,
+                bound_Nm=modes.torque_step_bound_Nm,
+            )
+        )
+        events = list(events or [])
+        report["group_history"] = evaluator.group_history()
+        report["schedule_events"] = events
+        report["schedule_as_expected"] = all(e["success"] == (e["expect"] == "ok") for e in events) and len(
+            events
+        ) == len(scenario.schedule)
+    return report
 
 
 def write_outputs(out_dir: str, log: RunLog, report: dict, scenario: Scenario) -> None:

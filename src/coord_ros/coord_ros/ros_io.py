@@ -1,5 +1,4 @@
-"""The thin ROS layer shared by every node: topic names, QoS, stamps,
-message <-> numpy conversions, input checks, and scenario parameters.
+"""Topic names, QoS, stamps and message <-> numpy conversions shared by every node.
 
 Topics (per arm namespace /<arm>; REP 103 frames, SI units):
   /<arm>/joint_states                sensor_msgs/JointState       bridge -> arm module
@@ -25,14 +24,11 @@ Mode switching (docs/modes.md):
 
 from __future__ import annotations
 
-import math
-import time
-
 import numpy as np
 import pinocchio as pin
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from coord_common.config import ConfigError, Scenario, load_scenario
+from coord_common.se3 import pose_from_wire, pose_to_wire
 
 WORLD_FRAME = "world"
 
@@ -74,21 +70,15 @@ def set_stamp(msg_stamp, ns: int) -> None:
 
 # ---------------------------------------------------------------- conversions
 def pose_to_msg(X: pin.SE3, pose_msg) -> None:
-    t = X.translation
-    q = pin.Quaternion(X.rotation)
+    t, q = pose_to_wire(X)
     pose_msg.position.x, pose_msg.position.y, pose_msg.position.z = float(t[0]), float(t[1]), float(t[2])
     o = pose_msg.orientation
-    o.x, o.y, o.z, o.w = float(q.x), float(q.y), float(q.z), float(q.w)
+    o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
 
 
 def msg_to_pose(pose_msg) -> pin.SE3:
     p, o = pose_msg.position, pose_msg.orientation
-    q = pin.Quaternion(o.w, o.x, o.y, o.z)
-    n = q.norm()
-    if not (math.isfinite(n) and abs(n - 1.0) < 1e-3):
-        raise ValueError(f"orientation quaternion has norm {n:.6g}, expected 1")
-    q.normalize()
-    return pin.SE3(q.toRotationMatrix(), np.array([p.x, p.y, p.z]))
+    return pose_from_wire((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
 
 
 def vec6_to_msg(v: np.ndarray, lin_msg, ang_msg) -> None:
@@ -143,78 +133,3 @@ def msg_to_group(msg) -> tuple[int, dict[str, dict]]:
             "note": kv.get("note", ""),
         }
     return stamp_ns(msg.header.stamp), out
-
-
-# ---------------------------------------------------------------- parameters
-def declare_scenario(node) -> Scenario:
-    """Declare and read `scenario_file` and `overrides`; load and validate the
-    scenario. A bad file raises SystemExit after an error that names the key."""
-    from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-
-    node.declare_parameter(
-        "scenario_file",
-        "",
-        ParameterDescriptor(
-            type=ParameterType.PARAMETER_STRING, description="Path of the scenario YAML (config/scenarios/*.yaml)"
-        ),
-    )
-    node.declare_parameter(
-        "overrides",
-        [""],
-        ParameterDescriptor(
-            type=ParameterType.PARAMETER_STRING_ARRAY, description="key=value overrides of scenario values"
-        ),
-    )
-    path = node.get_parameter("scenario_file").value
-    overrides = [o for o in node.get_parameter("overrides").value if o]
-    if not path:
-        node.get_logger().fatal("parameter scenario_file: missing (give --ros-args --params-file FILE)")
-        raise SystemExit(2)
-    try:
-        return load_scenario(path, overrides)
-    except ConfigError as exc:
-        node.get_logger().fatal(f"bad scenario {path}: {exc}")
-        raise SystemExit(2) from exc
-
-
-def declare_validated(node, name: str, default, description: str, check=None):
-    """Declare a parameter and validate it; SystemExit naming it when invalid."""
-    from rcl_interfaces.msg import ParameterDescriptor
-
-    node.declare_parameter(name, default, ParameterDescriptor(description=description))
-    value = node.get_parameter(name).value
-    if check is not None:
-        problem = check(value)
-        if problem:
-            node.get_logger().fatal(f"parameter {name}: {problem} (got {value!r})")
-            raise SystemExit(2)
-    return value
-
-
-def declare_timing(node) -> str:
-    """The `timing` parameter: lockstep (deterministic) or realtime (docs/timing.md)."""
-    return declare_validated(
-        node,
-        "timing",
-        "lockstep",
-        "lockstep | realtime",
-        lambda v: None if v in ("lockstep", "realtime") else "lockstep or realtime",
-    )
-
-
-class Throttle:
-    """Allows one log line per `period_s` per key, counting what it swallowed."""
-
-    def __init__(self, period_s: float = 1.0):
-        self.period = period_s
-        self.last: dict[str, float] = {}
-        self.count: dict[str, int] = {}
-
-    def __call__(self, key: str) -> int | None:
-        now = time.monotonic()
-        self.count[key] = self.count.get(key, 0) + 1
-        if now - self.last.get(key, -1e9) >= self.period:
-            self.last[key] = now
-            n, self.count[key] = self.count[key], 0
-            return n
-        return None

@@ -24,14 +24,14 @@ from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
-from coord_common.ros_io import (
+from coord_common.stamps import StepClock
+from coord_ros.params import declare_scenario, declare_settle, declare_timing, declare_validated, positive
+from coord_ros.peers import PeerGate
+from coord_ros.rejections import Rejections, Throttle
+from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
     WORLD_FRAME,
-    Throttle,
-    declare_scenario,
-    declare_timing,
-    declare_validated,
     odom_fill,
     set_stamp,
     topic,
@@ -46,11 +46,7 @@ class SimBridgeNode(Node):
         self.scenario = scn = declare_scenario(self)
         self.timing = declare_timing(self)
         self.command_timeout = declare_validated(
-            self,
-            "command_timeout_s",
-            0.5,
-            "lockstep: wall time to wait for every arm's command",
-            lambda v: None if v > 0 else "must be > 0",
+            self, "command_timeout_s", 0.5, "lockstep: wall time to wait for every arm's command", positive
         )
         self.publish_truth = declare_validated(self, "publish_truth", True, "publish evaluation-only truth topics")
         self.wait_for = [
@@ -63,13 +59,7 @@ class SimBridgeNode(Node):
         self.attach_at_start = declare_validated(
             self, "attach_at_start", True, "grasp the object at start where the scenario says (arms.<a>.grasped)"
         )
-        self.start_settle_s = declare_validated(
-            self,
-            "start_settle_s",
-            0.3,
-            "wall time to let discovery settle once every peer is seen",
-            lambda v: None if v >= 0 else "must be >= 0",
-        )
+        self.gate = PeerGate(declare_settle(self, 0.3))
         gui = declare_validated(self, "gui", bool(scn.sim.gui), "PyBullet GUI instead of DIRECT")
         self.names = scn.arm_names
         q0 = {a: initial_joint_positions(scn, a) for a in self.names}
@@ -78,9 +68,9 @@ class SimBridgeNode(Node):
             for a in self.names:
                 if scn.arms[a].grasped:
                     self.cell.attach(a)
-        self.grasp_tol = (scn.modes.grasp_tolerance_m, 10.0 * scn.modes.grasp_tolerance_m)  # m, rad
-        self.dt_ns = int(round(scn.dt * 1e9))
-        self.n_steps = int(round(scn.duration / scn.dt))
+        self.clock = StepClock(scn.dt)
+        self.dt_ns = self.clock.dt_ns
+        self.n_steps = self.clock.steps_in(scn.duration)
         self.k = 0
         self.done = False
         self.finished = Future()  # completes when the scenario's duration is simulated
@@ -116,12 +106,10 @@ class SimBridgeNode(Node):
         self._clock_msg = Clock()
 
         self.missed_steps = 0
-        self.min_margin = 1.0
-        self.rejected_commands = 0
+        self.rejections = Rejections(self.get_logger())
         self.cycle_s: list[float] = []
         self._t_pub = 0.0
         self._wall0 = None
-        self._ready_since = None
         self.create_timer(0.005, self._poll)
         self.get_logger().info(
             f"{scn.name}: {len(self.names)} arms, dt = {scn.dt * 1e3:g} ms, {self.n_steps} steps, {self.timing}"
@@ -137,13 +125,7 @@ class SimBridgeNode(Node):
     def _poll(self) -> None:
         now = time.monotonic()
         if not self.started:
-            if not self._peers_ready():
-                self._ready_since = None
-                return
-            if self._ready_since is None:
-                self._ready_since = now
-                return
-            if now - self._ready_since < self.start_settle_s:
+            if not self.gate.update(self._peers_ready(), now):
                 return
             self.started = True
             self._wall0 = now
@@ -173,11 +155,9 @@ class SimBridgeNode(Node):
         elif not np.all(np.isfinite(tau)):
             problem = "non-finite values"
         if problem:
-            self.rejected_commands += 1
-            if self._throttle(f"bad_{arm}"):
-                self.get_logger().error(
-                    f"/{arm}/effort_controller/commands rejected ({problem}); the last safe command stays in force"
-                )
+            self.rejections.reject(
+                f"/{arm}/effort_controller/commands", problem, "the last safe command stays in force"
+            )
             return
         self.last_cmd[arm] = tau
         if self.timing == "lockstep" and self.started and not self.done:
@@ -186,24 +166,8 @@ class SimBridgeNode(Node):
                 self._step()
 
     def _on_grasp(self, arm: str, req, resp):
-        """The gripper: close (attach at the current relative pose) only near the grasp frame."""
-        resp.success = True
-        if req.data:
-            dist, angle = self.cell.grasp_offset(arm)
-            if self.cell.is_attached(arm):
-                resp.message = f"{arm}: already attached"
-            elif dist > self.grasp_tol[0] or angle > self.grasp_tol[1]:
-                resp.success = False
-                resp.message = (
-                    f"{arm}: refused: tool frame {dist * 1e3:.1f} mm and {angle:.3f} rad from the grasp frame "
-                    f"(tolerance {self.grasp_tol[0] * 1e3:g} mm, {self.grasp_tol[1]:g} rad)"
-                )
-            else:
-                self.cell.attach(arm)
-                resp.message = f"{arm}: attached {dist * 1e6:.0f} um from the grasp frame"
-        else:
-            resp.message = f"{arm}: released" if self.cell.is_attached(arm) else f"{arm}: already released"
-            self.cell.release(arm)
+        """The gripper (the cell's rules): close only near the grasp frame, or open."""
+        resp.success, resp.message = self.cell.grip(arm, bool(req.data))
         self.grasp_pub[arm].publish(Bool(data=self.cell.is_attached(arm)))
         if resp.success:
             self.get_logger().info(resp.message)
@@ -212,7 +176,7 @@ class SimBridgeNode(Node):
         return resp
 
     def _publish_state(self) -> None:
-        ns = self.k * self.dt_ns
+        ns = self.clock.stamp(self.k)
         # Joint states first: they start the critical path (arm modules).
         for a in self.names:
             q, v, eff = self.cell.joint_state(a)
@@ -238,7 +202,6 @@ class SimBridgeNode(Node):
         for a in self.names:
             self.cell.apply_torques(a, self.last_cmd[a])
         self.cell.step()
-        self.min_margin = min(self.min_margin, self.cell.torque_margin())  # evaluation only
         self.k += 1
         self.received.clear()
         if self.k >= self.n_steps:
@@ -265,11 +228,8 @@ class SimBridgeNode(Node):
         return {
             "steps": self.k,
             "missed_steps": self.missed_steps,
-            "rejected_commands": self.rejected_commands,
-            "saturated_steps": sum(self.cell.arms[a]["saturated_steps"] for a in self.names),
-            "nonfinite_commands": self.cell.nonfinite_commands,
-            "torque_limit_margin_min": self.min_margin,
-            **self.cell.torque_summary(),
+            "rejected_commands": self.rejections.total,
+            **self.cell.actuation_summary(),
             "wall_time_s": wall,
             "done": self.done,
             "cycle_median_us": float(np.median(cyc) * 1e6),
@@ -295,7 +255,7 @@ class SimBridgeNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from coord_common.node_main import spin_node
+    from coord_ros.node_main import spin_node
 
     return spin_node(SimBridgeNode, argv, until=lambda n: n.finished)
 

@@ -101,6 +101,7 @@ class PyBulletCell:
             self._make_table()
         self.steps = 0
         self.nonfinite_commands = 0
+        self.min_margin = 1.0  # min over steps, arms and joints of 1 - |tau|/tau_max applied
 
     # ------------------------------------------------------------------
     def _make_object(self) -> None:
@@ -212,6 +213,27 @@ class PyBulletCell:
         a["constraint"] = cid
         a["parent_frame"] = parent
 
+    def grip(self, arm: str, close: bool) -> tuple[bool, str]:
+        """The gripper: close (attach at the current relative pose) only within
+        `modes.grasp_tolerance_m` (and 10 x that in rad) of the grasp frame; open
+        (release). Returns (success, message)."""
+        tol_m = self.scenario.modes.grasp_tolerance_m
+        tol_rad = 10.0 * tol_m
+        if not close:
+            msg = f"{arm}: released" if self.is_attached(arm) else f"{arm}: already released"
+            self.release(arm)
+            return True, msg
+        if self.is_attached(arm):
+            return True, f"{arm}: already attached"
+        dist, angle = self.grasp_offset(arm)
+        if dist > tol_m or angle > tol_rad:
+            return False, (
+                f"{arm}: refused: tool frame {dist * 1e3:.1f} mm and {angle:.3f} rad from the grasp frame "
+                f"(tolerance {tol_m * 1e3:g} mm, {tol_rad:g} rad)"
+            )
+        self.attach(arm)
+        return True, f"{arm}: attached {dist * 1e6:.0f} um from the grasp frame"
+
     def release(self, arm: str) -> None:
         a = self.arms[arm]
         if a["constraint"] is not None:
@@ -249,11 +271,15 @@ class PyBulletCell:
         )
         return saturated
 
-    def torque_summary(self) -> dict:
-        """Measured joint torques per arm over the run: RMS of the joint-torque norm
-        (N*m), and the peak |tau_j| / tau_max,j over joints."""
+    def actuation_summary(self) -> dict:
+        """The torques applied over the run, as the report gives them: saturated
+        arm-steps, refused non-finite commands, the smallest margin to a limit, and
+        per arm the RMS of the joint-torque norm (N*m) and the peak |tau_j| / tau_max,j."""
         n = max(1, self.steps)
         return {
+            "saturated_steps": sum(d["saturated_steps"] for d in self.arms.values()),
+            "nonfinite_commands": self.nonfinite_commands,
+            "torque_limit_margin_min": self.min_margin,
             "joint_torque_rms_Nm": {a: float(np.sqrt(d["torque_sq_sum"].sum() / n)) for a, d in self.arms.items()},
             "joint_torque_peak_fraction": {
                 a: float(np.max(d["torque_peak"] / d["limits"])) for a, d in self.arms.items()
@@ -268,6 +294,7 @@ class PyBulletCell:
         """Advance dt. Torque commands last one step: set them again before each."""
         p.stepSimulation(physicsClientId=self.client)
         self.steps += 1
+        self.min_margin = min(self.min_margin, self.torque_margin())
 
     def close(self) -> None:
         if p.isConnected(self.client):

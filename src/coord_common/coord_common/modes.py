@@ -1,0 +1,20 @@
+"""Mode and group-status names, defined once (docs/modes.md).
+
+An arm module's control mode: `independent` (46), `joining` (still (46) until
+the coordinator's first command), `cooperative` (44), `leaving` ((44) while its
+share ramps to zero). `hold` names the safe fallback law, not a mode.
+The coordinator's view of an arm in the group: out, joining, cooperative, leaving.
+"""
+
+from __future__ import annotations
+
+COOPERATIVE = "cooperative"
+INDEPENDENT = "independent"
+JOINING = "joining"
+LEAVING = "leaving"
+HOLD = "hold"
+OUT = "out"
+
+ARM_MODES = (INDEPENDENT, JOINING, COOPERATIVE, LEAVING)
+GROUP_STATUSES = (OUT, JOINING, COOPERATIVE, LEAVING)
+START_MODES = (COOPERATIVE, INDEPENDENT)

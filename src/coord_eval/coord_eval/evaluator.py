@@ -1,0 +1,164 @@
+"""The evaluator every runner shares: truth samples and commands in, one RunLog
+row per step out, each measured wrench aligned with the command that produced it
+(ROS-free; the recorder node feeds it from topics, the direct runner directly).
+
+A wrench measured at t_k was produced by the torques applied over [t_{k-1}, t_k],
+which used the coordinator's output stamped t_{k-2} (docs/timing.md): with the
+graph's one-step command delay the lag is 2 steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from coord_common.config import Scenario
+from coord_common.modes import COOPERATIVE
+from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
+from coord_common.stamps import StepClock, seconds
+from coord_common.trajectory import SE3Trajectory
+from coord_eval.report import RunLog, evaluate_sample
+
+COMMAND_LAG_STEPS = 2
+GIVE_UP_STEPS = 50  # a command this many steps newer than a missing one: the missing one will never come
+
+
+class Evaluator:
+    def __init__(self, scenario: Scenario, command_lag_steps: int = COMMAND_LAG_STEPS):
+        self.scenario = scenario
+        self.names = scenario.arm_names
+        self.k = len(self.names)
+        self.truth = ObjectModel.for_arms(scenario, self.names)
+        self.traj = SE3Trajectory.from_waypoints(scenario.waypoints)
+        self.clock = StepClock(scenario.dt)
+        self.dt_ns = self.clock.dt_ns
+        self.lag_ns = command_lag_steps * self.dt_ns
+        self.final_ns = self.clock.stamp(self.clock.steps_in(scenario.duration))
+        self.log = RunLog()
+        self._odom: dict[int, tuple[pin.SE3, np.ndarray]] = {}
+        self._wrench: dict[int, dict[str, np.ndarray]] = {}
+        self._fs: dict[int, dict[str, np.ndarray]] = {}
+        self._fi: dict[int, np.ndarray] = {}
+        self._fi_last = np.zeros(6 * self.k)
+        self.last_ns = -1
+        self.latest_truth_ns = -1
+        start = tuple(a for a in self.names if scenario.arms[a].start_mode == COOPERATIVE)
+        self.groups: list[tuple[int, tuple[str, ...]]] = [(-1, start)]
+        self.attached = {a: scenario.arms[a].grasped for a in self.names}
+        self._effort: dict[str, np.ndarray] = {}
+        self._steps: dict[int, float] = {}
+
+    # ------------------------------------------------------------------ inputs
+    def add_truth(self, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
+        """The object's pose and world-axes twist at stamp ns, from the simulator."""
+        self.latest_truth_ns = max(self.latest_truth_ns, ns)
+        self._odom[ns] = (X, twist)
+
+    def add_grasp_wrench(self, ns: int, arm: str, wrench: np.ndarray) -> None:
+        """The wrench arm's grasp applies to the object at stamp ns (measured)."""
+        self._wrench.setdefault(ns, {})[arm] = wrench
+
+    def add_command(self, ns: int, arm: str, f_s: np.ndarray) -> None:
+        """F_s,i the coordinator computed from the state of stamp ns."""
+        self._fs.setdefault(ns, {})[arm] = f_s
+
+    def add_internal_force(self, ns: int, f_internal: np.ndarray) -> None:
+        """F_Ic commanded at stamp ns (6 per scenario arm, zero outside the group)."""
+        self._fi[ns] = f_internal
+
+    def add_group(self, ns: int, members: tuple[str, ...]) -> None:
+        """The group's members from stamp ns on."""
+        if ns >= self.groups[-1][0] and members != self.groups[-1][1]:
+            self.groups.append((ns, members))
+
+    def set_attached(self, arm: str, attached: bool) -> None:
+        self.attached[arm] = bool(attached)
+
+    def add_applied_torque(self, ns: int, arm: str, tau: np.ndarray) -> None:
+        """The torque applied over the step ending at stamp ns (for torque steps)."""
+        prev = self._effort.get(arm)
+        self._effort[arm] = tau
+        if prev is not None and prev.shape == tau.shape:
+            self._steps[ns] = max(self._steps.get(ns, 0.0), float(np.max(np.abs(tau - prev))))
+
+    @property
+    def newest_command_ns(self) -> int | None:
+        return max(self._fs) if self._fs else None
+
+    def now(self) -> float:
+        """Sim time of the newest truth sample or evaluated step."""
+        return seconds(max(self.latest_truth_ns, self.last_ns, 0))
+
+    # ------------------------------------------------------------------ evaluation
+    def members_at(self, ns: int) -> tuple[str, ...]:
+        members = self.groups[0][1]
+        for stamp, m in self.groups:
+            if stamp <= ns:
+                members = m
+        return members
+
+    def _command_for(self, ns: int):
+        """The commands of stamp ns - lag, once every group member's has come (zero
+        for arms outside the group)."""
+        cmd_ns = ns - self.lag_ns
+        fs = self._fs.get(cmd_ns, {})
+        members = self.members_at(cmd_ns)
+        if not all(a in fs for a in members):
+            return None
+        return {a: fs.get(a, np.zeros(6)) for a in self.names}
+
+    def drain(self) -> None:
+        """Evaluate, in stamp order, every truth sample whose wrenches and command
+        have all arrived (topics from different processes arrive in any order)."""
+        for ns in sorted(self._odom):
+            if len(self._wrench.get(ns, {})) < self.k:
+                break
+            cmd_ns = ns - self.lag_ns
+            if cmd_ns >= 0 and self.members_at(cmd_ns) and self._command_for(ns) is None:
+                # Wait for it: topics cross in flight, so only a command well past it
+                # (GIVE_UP_STEPS newer) means this one will never come.
+                if not (self._fs and max(self._fs) > cmd_ns + GIVE_UP_STEPS * self.dt_ns):
+                    break
+            self._evaluate(ns, self._odom.pop(ns), self._wrench.pop(ns), self._command_for(ns), cmd_ns)
+
+    @property
+    def finished(self) -> bool:
+        """Every sample up to the end of the run is evaluated."""
+        return self._odom == {} and self.last_ns >= self.final_ns
+
+    def _evaluate(self, ns: int, odom, w: dict, fs, cmd_ns: int) -> None:
+        self.last_ns = ns
+        if fs is None:
+            if cmd_ns < 0 or self.members_at(cmd_ns):
+                return  # the first steps, before any command
+            fs = {a: np.zeros(6) for a in self.names}  # no group: nothing commanded
+        X, tw = odom
+        W = np.concatenate([w[a] for a in self.names])
+        self.truth.update(
+            root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
+        )
+        F_cmd = np.concatenate([fs[a] for a in self.names])
+        fi = self._fi.get(cmd_ns, self._fi_last)
+        self._fi_last = fi
+        attached = np.array([self.attached[a] for a in self.names])
+        t = seconds(ns)
+        evaluate_sample(
+            self.log,
+            t,
+            X,
+            self.truth,
+            self.traj.sample(t),
+            W,
+            F_cmd,
+            fi,
+            attached=attached,
+            torque_step=self._steps.pop(ns, np.nan),
+        )
+        for old in [k for k in self._steps if k < ns]:
+            del self._steps[old]
+        for store in (self._fs, self._fi):
+            for old in [k for k in store if k < cmd_ns]:
+                del store[old]
+
+    def group_history(self) -> list[dict]:
+        return [{"time": seconds(ns), "members": list(m)} for ns, m in self.groups if ns >= 0]
