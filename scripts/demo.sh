@@ -20,30 +20,13 @@ while [ $# -gt 0 ]; do
     *) args+=("$1"); shift ;;
   esac
 done
-name="$(python -c 'import sys, yaml; print(yaml.safe_load(open(sys.argv[1]))["name"])' "$scenario")"
-out="${out:-out/$name}"
+if [ -z "$out" ]; then  # the scenario's name: validated, or a one-line error and exit 2
+  name="$(python -m coord_bringup.graph name "$scenario" "${args[@]}")" || exit 2
+  out="out/$name"
+fi
 if [ "$direct" = 1 ]; then
-  python -m coord_sim_bridge.direct_run "$scenario" --out "$out" "${args[@]}" >/dev/null
+  python -m coord_bringup.direct_run "$scenario" --out "$out" "${args[@]}" >/dev/null
 else
   bash "$here/launch_graph.sh" "$scenario" --out "$out" "${args[@]}"
 fi
-python - "$out/report.json" <<'PY'
-import json, sys
-r = json.load(open(sys.argv[1]))
-print(f"\n{r['scenario']} ({r['runner']}, {r['n_arms']} arms, dt = {r['dt_s'] * 1e3:g} ms): "
-      f"{r['sim_time_s']:.2f} s simulated in {r['wall_time_s']:.2f} s (real-time factor {r['real_time_factor']:.2f})")
-print(f"  position error     RMS {r['rms_position_error_m'] * 1e3:.4f} mm, max {r['max_position_error_m'] * 1e3:.4f} mm")
-print(f"  orientation error  RMS {r['rms_orientation_error_rad'] * 1e3:.4f} mrad, max {r['max_orientation_error_rad'] * 1e3:.4f} mrad")
-print(f"  squeeze            commanded {r['internal_force_commanded_N']:.3f} N, measured {r['internal_force_measured_N']:.3f} N "
-      f"(RMS error {r['internal_force_measured_rms_error_N']:.4f} N)")
-print(f"  torque saturation  {r['torque_saturation_fraction'] * 100:.2f} % of arm-steps; missed steps {r['missed_steps']}")
-print(f"  cycle time         median {r['cycle_time_us']['median']:.0f} us, p99 {r['cycle_time_us']['p99']:.0f} us")
-if r.get("mode_switches") is not None:
-    print(f"  mode switches      {len(r['mode_switches'])}; object deviation within 0.5 s after a switch "
-          f"max {r['max_object_deviation_at_switch_m'] * 1e3:.4f} mm; torque step at a switch "
-          f"max {r['max_torque_step_at_switch_Nm']:.3f} N*m (bound {r['torque_step_bound_Nm']:g})")
-    bad = [e for e in r["schedule_events"] if e["success"] != (e["expect"] == "ok")]
-    print(f"  schedule           {len(r['schedule_events'])} events, "
-          + ("all as expected" if r["schedule_as_expected"] else f"NOT as expected: {bad}"))
-print(f"  written: {sys.argv[1]}, timeseries.csv, tracking.png")
-PY
+python -m coord_eval.summary "$out/report.json"

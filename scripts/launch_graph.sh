@@ -22,14 +22,23 @@ while [ $# -gt 0 ]; do
     *) echo "launch_graph.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
-name="$(python -c 'import sys, yaml; print(yaml.safe_load(open(sys.argv[1]))["name"])' "$scenario")"
-out="${out:-out/$name}"
-mkdir -p "$out/logs"
-norec=()
+norec=() outarg=()
 [ "$record" = 1 ] || norec=(--no-record)
-params="$(python -m coord_sim_bridge.graph params "$scenario" --out "$out" --timing "$timing" "${norec[@]}" "${sets[@]}")"
-read -r -a arms <<<"$(python -m coord_sim_bridge.graph arms "$scenario" "${sets[@]}")"
-schedule="$(python -m coord_sim_bridge.graph has_schedule "$scenario" "${sets[@]}")"
+[ -n "$out" ] && outarg=(--out "$out")
+# One validation of the scenario: a bad one stops here with a one-line error (exit 2).
+plan="$(python -m coord_bringup.graph plan "$scenario" "${outarg[@]}" --timing "$timing" "${norec[@]}" "${sets[@]}")" \
+  || exit 2
+name="" params="" schedule="no" arms=()
+while IFS='=' read -r key value; do
+  case "$key" in
+    name) name="$value" ;;
+    out) out="$value" ;;
+    params) params="$value" ;;
+    arms) read -r -a arms <<<"$value" ;;
+    schedule) schedule="$value" ;;
+  esac
+done <<<"$plan"
+mkdir -p "$out/logs"
 
 pids=()
 run_node() {  # run_node LOGNAME PKG EXE [ros args...]
@@ -58,10 +67,10 @@ stop_all() {
 trap stop_all EXIT
 trap 'exit 130' INT TERM
 
-[ "$record" = 1 ] && run_node recorder coord_sim_bridge recorder
+[ "$record" = 1 ] && run_node recorder coord_eval recorder
 run_node coordinator coord_coordinator coordinator
 for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__ns:=/$a"; done
-[ "$schedule" = yes ] && run_node sequencer coord_coordinator sequencer
+[ "$schedule" = yes ] && run_node sequencer coord_bringup sequencer
 run_node sim_bridge coord_sim_bridge sim_bridge
 bridge_pid="${pids[-1]}"
 echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); logs in $out/logs" >&2
