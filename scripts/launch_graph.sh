@@ -69,7 +69,7 @@ trap 'exit 130' INT TERM
 
 [ "$record" = 1 ] && run_node recorder coord_eval recorder
 run_node coordinator coord_coordinator coordinator
-for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__ns:=/$a"; done
+for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__node:=arm_module_$a"; done
 [ "$schedule" = yes ] && run_node sequencer coord_bringup sequencer
 run_node sim_bridge coord_sim_bridge sim_bridge
 bridge_pid="${pids[-1]}"

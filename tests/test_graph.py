@@ -172,7 +172,7 @@ def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
     for bad in ([1.0] * 6, [float("nan")] + [0.0] * 6, [float("inf")] * 7):
         pubs["left"].publish(Float64MultiArray(data=bad))
     spin_for(ex, 0.3)
-    assert node.rejections.by_topic == {"/left/effort_controller/commands": 3}
+    assert node.rejections.by_topic == {"left/effort_controller/commands": 3}
     np.testing.assert_array_equal(node.last_cmd["left"], good)
     assert node.missed_steps >= 1  # no arm module: the timeout steps on
     assert states and states[-1].name == node.joint_names["left"]
@@ -217,7 +217,7 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
 
 def _hold_steps(nodes: dict) -> dict:
     """Per arm module: steps answered with the hold law, by reason."""
-    return {key: node.core.hold_steps for key, node in nodes.items() if key.endswith("/arm_module")}
+    return {key: node.core.hold_steps for key, node in nodes.items() if key.startswith("arm_module_")}
 
 
 def test_realtime_mode_runs_and_tracks(tmp_path):
@@ -249,7 +249,7 @@ def test_capacity_weights_over_the_graph(tmp_path):
         timeout_s=120,
         inspect=lambda n: seen.update(n),
     )
-    core = seen["/coordinator"].core
+    core = seen["coordinator"].core
     assert core.capacity_updates >= 5  # 0.5 s at 20 Hz: about ten
     alphas = np.concatenate([core.alphas[a] for a in core.members])
     np.testing.assert_allclose(core.weights, 1.0 / alphas, rtol=1e-12)

@@ -94,7 +94,8 @@ def cell():
     common = [Parameter("scenario_file", value=HANDOVER)]
     nodes = {"coordinator": CoordinatorNode(context=ctx, parameter_overrides=common)}
     for a in ("left", "right", "front"):
-        nodes[a] = ArmModuleNode(context=ctx, namespace=a, parameter_overrides=common + [Parameter("arm", value=a)])
+        params = common + [Parameter("arm", value=a)]
+        nodes[a] = ArmModuleNode(f"arm_module_{a}", context=ctx, parameter_overrides=params)
     nodes["bridge"] = SimBridgeNode(context=ctx, parameter_overrides=common)
     probe = rclpy.create_node("probe", context=ctx)
     ex = make_executor(ctx)

@@ -30,7 +30,6 @@ from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING,
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
 
-
 # Realtime: the first states of a run come before any coordinator command.
 HOLD_BEFORE_FIRST_COMMAND = "no coordinator command yet"
 
@@ -79,7 +78,12 @@ class ArmModuleCore:
         self.dt_ns = self.clock.dt_ns
         if command_delay_steps not in (0, 1):
             raise ValueError("command_delay_steps: 1 (the graph: a command answers the next state) or 0")
-        self.delay_ns = command_delay_steps * self.dt_ns
+        self.delay_steps = command_delay_steps
+        self.period_steps = scenario.coordinator.period_steps
+        # The group notice is stamped in the coordinator's reference arm's stamps: within this of ours.
+        self.sync_tolerance_ns = int(round(scenario.coordinator.sync_tolerance_steps * self.dt_ns))
+        self.origin_ns: int | None = None  # the first state's stamp: the start of the run
+        self.command_ages: dict[int, int] = {}  # steps between a state and the command used with it: count
         self.stale_ns = int(round(stale_after_s * 1e9))
         self.hold_kp, self.hold_kv = hold_kp, hold_kv
         self.joint_names = list(self.model.joint_names)
@@ -130,7 +134,7 @@ class ArmModuleCore:
         if self.pending is not None and self.wanted_ns == stamp_ns:
             ns, q, v = self.pending
             self.pending = None
-            return self._compute(ns, q, v, self.commands[stamp_ns])
+            return self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns)
         return None
 
     def on_joint_state(self, stamp_ns: int, q: np.ndarray, v: np.ndarray) -> StepResult | None:
@@ -138,22 +142,25 @@ class ArmModuleCore:
         if self.last_state_ns is not None and stamp_ns <= self.last_state_ns:
             raise InputError(f"joint_states stamped {stamp_ns} ns is not newer than {self.last_state_ns} ns")
         self.prev_state_ns, self.last_state_ns = self.last_state_ns, stamp_ns
-        # Kinematics of this state now: the contact odometry is sent before any wait.
+        # Kinematics of this state now: the contact state is sent before any wait.
         self.model.update(q, v)
         if self.q_hold is None:
             self.q_hold = q.copy()
-        # The first step waits for the output computed from this very state; then one step behind.
-        wanted = stamp_ns - self.delay_ns if self.prev_state_ns is not None else stamp_ns
+        wanted = self.wanted_stamp(stamp_ns)
         self.wanted_ns = wanted
         if self.control_mode == JOINING and wanted in self.commands:
             self._set_mode(COOPERATIVE)
-        if self.control_mode == LEAVING and self.out_from_ns is not None and self.out_from_ns <= wanted:
+        if (
+            self.control_mode == LEAVING
+            and self.out_from_ns is not None
+            and self.out_from_ns <= wanted + self.sync_tolerance_ns
+        ):
             self._enter_independent()
         if self.control_mode in (INDEPENDENT, JOINING):
             return self._independent(stamp_ns)
         if self.lockstep:
             if wanted in self.commands:
-                return self._compute(stamp_ns, q, v, self.commands[wanted])
+                return self._compute(stamp_ns, q, v, self.commands[wanted], wanted)
             self.pending = (stamp_ns, q, v)
             return None
         newest = max(self.commands) if self.commands else None
@@ -161,7 +168,18 @@ class ArmModuleCore:
             return self._hold(q, v, HOLD_BEFORE_FIRST_COMMAND)
         if stamp_ns - newest > self.stale_ns:
             return self._hold(q, v, "no fresh coordinator command")
-        return self._compute(stamp_ns, q, v, self.commands[newest])
+        return self._compute(stamp_ns, q, v, self.commands[newest], newest)
+
+    def wanted_stamp(self, stamp_ns: int) -> int:
+        """Lockstep: the stamp of the command this state is answered with. The first
+        state waits for the output computed from itself; then the output of the step
+        `command_delay_steps` before, or with a coordinator running every n-th step,
+        the newest one it has computed by then."""
+        if self.origin_ns is None:
+            self.origin_ns = stamp_ns
+        k = round((stamp_ns - self.origin_ns) / self.dt_ns)
+        m = max(0, k - self.delay_steps)
+        return self.origin_ns + (m - m % self.period_steps) * self.dt_ns
 
     # ------------------------------------------------------------------ modes
     def _set_mode(self, mode: str) -> None:
@@ -186,7 +204,11 @@ class ArmModuleCore:
         if notice.status == OUT and self.control_mode in (COOPERATIVE, LEAVING):
             self.out_from_ns = notice.stamp_ns
             self._set_mode(LEAVING)
-            if self.pending is not None and self.wanted_ns is not None and notice.stamp_ns <= self.wanted_ns:
+            if (
+                self.pending is not None
+                and self.wanted_ns is not None
+                and notice.stamp_ns <= self.wanted_ns + self.sync_tolerance_ns
+            ):
                 ns, q, v = self.pending
                 self._enter_independent()
                 return self._independent(ns)
@@ -278,8 +300,11 @@ class ArmModuleCore:
         """Tool (grasp) frame pose and world-axes twist of the latest state."""
         return self.model.tool_pose, self.model.tool_twist
 
-    def _compute(self, ns: int, q, v, cmd) -> StepResult:
+    def _compute(self, ns: int, q, v, cmd, cmd_ns: int | None = None) -> StepResult:
         psi, f_s = cmd
+        if cmd_ns is not None:
+            age = round((ns - cmd_ns) / self.dt_ns)
+            self.command_ages[age] = self.command_ages.get(age, 0) + 1
         self.q_hold = q.copy()
         tau, tau_m = arm_torques(self.model, psi, f_s, self.posture)
         if not np.all(np.isfinite(tau)):

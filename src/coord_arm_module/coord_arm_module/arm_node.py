@@ -1,9 +1,9 @@
 """arm_module: one arm's half of the decentralized law (44), as a ROS 2 node.
 
-Run one per arm, in the arm's namespace (parameter `arm` names it in the
-scenario). On each /<arm>/joint_states it publishes /<arm>/contact_odom, then
-the effort command from the coordinator's /<arm>/psi and /<arm>/f_s.
-Parameters: docs/interfaces.md.
+Run one per arm, named arm_module_<arm> in the cell's namespace (parameter `arm`
+names it in the scenario). On each <arm>/joint_states it publishes
+<arm>/contact_state, then the effort command from the coordinator's
+<arm>/command (psi and F_s in one message). Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
@@ -11,10 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped, PoseStamped, WrenchStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
@@ -30,10 +28,10 @@ from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
+    contact_state_fill,
+    msg_to_command,
     msg_to_group,
     msg_to_pose,
-    msg_to_vec6,
-    odom_fill,
     set_stamp,
     stamp_ns,
     topic,
@@ -42,8 +40,8 @@ from coord_ros.ros_io import (
 
 
 class ArmModuleNode(Node):
-    def __init__(self, **kwargs):
-        super().__init__("arm_module", **kwargs)
+    def __init__(self, node_name: str = "arm_module", **kwargs):
+        super().__init__(node_name, **kwargs)
         scn = declare_scenario(self)
         self.arm = declare_validated(
             self,
@@ -64,7 +62,7 @@ class ArmModuleNode(Node):
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm
         self.rejections = Rejections(self.get_logger())
-        self.contact_pub = self.create_publisher(Odometry, topic(a, "contact_odom"), CONTROL_QOS)
+        self.contact_pub = self.create_publisher(JointState, topic(a, "contact_state"), CONTROL_QOS)
         self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
         # Capacities alpha (32) at a low rate: force along / moment about world x, y, z (N, N*m).
         self.capacity_pub = self.create_publisher(WrenchStamped, topic(a, "capacity"), CONTROL_QOS)
@@ -73,11 +71,8 @@ class ArmModuleNode(Node):
         self._capacity.header.frame_id = WORLD_FRAME
         self._states = 0
         self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS)
-        self.psi_sub = self.create_subscription(AccelStamped, topic(a, "psi"), self._on_psi, CONTROL_QOS)
-        self.fs_sub = self.create_subscription(WrenchStamped, topic(a, "f_s"), self._on_fs, CONTROL_QOS)
-        self._psi: dict[int, np.ndarray] = {}
-        self._fs: dict[int, np.ndarray] = {}
-        self._odom = Odometry()
+        self.command_sub = self.create_subscription(JointState, topic(a, "command"), self._on_command, CONTROL_QOS)
+        self._contact = JointState()
         self._cmd = Float64MultiArray()
         self._pending_since = None
         self._last_mode = None
@@ -88,18 +83,14 @@ class ArmModuleNode(Node):
         self.create_service(SetBool, topic(a, "set_cooperative"), self._on_set_cooperative)
         self.create_subscription(PoseStamped, topic(a, "tool_target"), self._on_target, CONTROL_QOS)
         self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_QOS)
-        self.create_subscription(DiagnosticArray, "/coordinator/group", self._on_group, STATE_QOS)
+        self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_QOS)
         self.create_timer(0.01, self._poll)
 
     # ------------------------------------------------------------------ start and timeouts
     def _poll(self) -> None:
         now = time.monotonic()
         if self.cmd_pub is None:
-            ready = (
-                self.psi_sub.get_publisher_count() >= 1
-                and self.fs_sub.get_publisher_count() >= 1
-                and self.contact_pub.get_subscription_count() >= 1
-            )
+            ready = self.command_sub.get_publisher_count() >= 1 and self.contact_pub.get_subscription_count() >= 1
             if self.gate.update(ready, now):
                 self.cmd_pub = self.create_publisher(
                     Float64MultiArray, topic(self.arm, "effort_controller/commands"), CONTROL_QOS
@@ -134,7 +125,7 @@ class ArmModuleNode(Node):
             X = msg_to_pose(msg.pose)
             T = self.core.set_target(X)
         except (InputError, ValueError) as exc:
-            self.rejections.reject(f"/{self.arm}/tool_target", exc, "the arm keeps its target")
+            self.rejections.reject(f"{self.arm}/tool_target", exc, "the arm keeps its target")
             return
         self.get_logger().info(f"moving to the tool target in {T:.2f} s")
 
@@ -145,7 +136,7 @@ class ArmModuleNode(Node):
         try:
             ns, group = msg_to_group(msg)
         except ValueError as exc:
-            self._reject("/coordinator/group", exc)
+            self._reject("coordinator/group", exc)
             return
         mine = group.get(self.arm)
         if mine is None:
@@ -164,11 +155,11 @@ class ArmModuleNode(Node):
             ns = stamp_ns(msg.header.stamp)
             res = self.core.on_joint_state(ns, q, v)
         except InputError as exc:
-            self._reject(f"/{self.arm}/joint_states", exc)
+            self._reject(f"{self.arm}/joint_states", exc)
             return
         X, tw = self.core.contact_state()
-        odom_fill(self._odom, ns, f"{self.arm}/tool", X, tw)
-        self.contact_pub.publish(self._odom)
+        contact_state_fill(self._contact, ns, X, tw)
+        self.contact_pub.publish(self._contact)
         if self._states % self._capacity_every == 0:
             set_stamp(self._capacity.header.stamp, ns)
             vec6_to_msg(self.core.capacity(), self._capacity.wrench.force, self._capacity.wrench.torque)
@@ -179,27 +170,12 @@ class ArmModuleNode(Node):
         self._publish_mode()
         self._send(res)
 
-    def _on_psi(self, msg: AccelStamped) -> None:
-        ns = stamp_ns(msg.header.stamp)
-        self._psi[ns] = msg_to_vec6(msg.accel.linear, msg.accel.angular)
-        self._try_command(ns)
-
-    def _on_fs(self, msg: WrenchStamped) -> None:
-        ns = stamp_ns(msg.header.stamp)
-        self._fs[ns] = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
-        self._try_command(ns)
-
-    def _try_command(self, ns: int) -> None:
-        if ns not in self._psi or ns not in self._fs:
-            if len(self._psi) + len(self._fs) > 16:  # halves that never paired up
-                self._psi = {k: x for k, x in self._psi.items() if k >= ns}
-                self._fs = {k: x for k, x in self._fs.items() if k >= ns}
-            return
-        psi, fs = self._psi.pop(ns), self._fs.pop(ns)
+    def _on_command(self, msg: JointState) -> None:
         try:
-            res = self.core.on_command(ns, psi, fs)
-        except InputError as exc:
-            self._reject(f"/{self.arm}/psi, f_s", exc)
+            ns, psi, f_s = msg_to_command(msg)
+            res = self.core.on_command(ns, psi, f_s)
+        except (InputError, ValueError) as exc:
+            self._reject(f"{self.arm}/command", exc)
             return
         self._publish_mode()
         self._send(res)

@@ -158,12 +158,13 @@ class DirectGraph:
             results[a] = res
         if out is not None:
             members = self.coordinator.members
+            stamps = self.coordinator.step_stamps
             fi = np.zeros(6 * len(self.names))
             for i, a in enumerate(members):
                 psi, f_s = out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6]
-                self.evaluator.add_command(ns, a, f_s)
+                self.evaluator.add_command(stamps[a], a, f_s)
                 fi[6 * self.names.index(a) : 6 * self.names.index(a) + 6] = out.f_internal[6 * i : 6 * i + 6]
-                res = self.arms[a].on_command(ns, psi, f_s)
+                res = self.arms[a].on_command(stamps[a], psi, f_s)
                 self._publish_mode(a)
                 if res is not None:
                     results[a] = res

@@ -29,28 +29,40 @@ def node_parameters(
     wait_for_recorder: bool = True,
     publish_truth: bool = True,
 ) -> dict:
-    """Parameters of every node, keyed as in a ROS 2 params file."""
+    """Parameters of every node, keyed as in a ROS 2 params file: what all share under
+    `/**`, each node's own under `/**/<node name>`, so that a namespaced graph (a cell
+    namespace) finds them too."""
     scn = load_checked_scenario(scenario_file, overrides)  # validate before anything starts
     common = {"scenario_file": os.path.abspath(scenario_file), "overrides": list(overrides) or [""]}
     params = {
-        "/sim_bridge": {
+        "/**": {"ros__parameters": common},
+        "/**/sim_bridge": {
             "ros__parameters": {
-                **common,
                 "timing": timing,
                 "publish_truth": publish_truth,
-                "wait_for_subscribers": (["/object/odom_truth"] if wait_for_recorder else [])
+                "wait_for_subscribers": (["object/odom_truth"] if wait_for_recorder else [])
                 + (["/clock"] if scn.schedule else [])
                 or [""],
             }
         },
-        "/coordinator": {"ros__parameters": {**common}},
-        "/recorder": {"ros__parameters": {**common, "out_dir": os.path.abspath(out_dir)}},
+        "/**/coordinator": {"ros__parameters": {}},
+        "/**/recorder": {"ros__parameters": {"out_dir": os.path.abspath(out_dir)}},
     }
     for a in scn.arm_names:
-        params[f"/{a}/arm_module"] = {"ros__parameters": {**common, "arm": a, "timing": timing}}
+        params[f"/**/{arm_module_name(a)}"] = {"ros__parameters": {"arm": a, "timing": timing}}
     if scn.schedule:
-        params["/sequencer"] = {"ros__parameters": {**common}}
+        params["/**/sequencer"] = {"ros__parameters": {}}
     return params
+
+
+def arm_module_name(arm: str) -> str:
+    """The node name of an arm's module (nodes share the cell's namespace)."""
+    return f"arm_module_{arm}"
+
+
+def parameters_of(params: dict, node: str) -> dict:
+    """One node's parameters from a params dict: the shared ones, then its own."""
+    return {**params["/**"]["ros__parameters"], **params[f"/**/{node}"]["ros__parameters"]}
 
 
 def write_params(path: str, params: dict) -> None:
@@ -74,9 +86,9 @@ def run_in_process(
     inspect: Callable[[dict], None] | None = None,
 ) -> dict:
     """Run the whole graph in this process; returns the recorder's report.
-    `extra` maps a node key (as in node_parameters) to more parameters;
-    `inspect`, if given, is called with the nodes by key once the run is over
-    (before they are destroyed), for tests that look inside."""
+    `extra` maps a node name (sim_bridge, coordinator, arm_module_<arm>, ...) to
+    more parameters; `inspect`, if given, is called with the nodes by name once the
+    run is over (before they are destroyed), for tests that look inside."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -89,25 +101,25 @@ def run_in_process(
 
     params = node_parameters(scenario_file, overrides, out_dir, timing)
     for key, more in (extra or {}).items():
-        params[key]["ros__parameters"].update(more)
+        params[f"/**/{key.strip('/')}"]["ros__parameters"].update(more)
 
-    def overrides_of(key):
-        return [Parameter(k, value=v) for k, v in params[key]["ros__parameters"].items()]
+    def overrides_of(node):
+        return [Parameter(k, value=v) for k, v in parameters_of(params, node).items()]
 
     context = rclpy.Context()
     rclpy.init(context=context)
     nodes: dict = {}
     try:
         kw = {"context": context}
-        recorder = nodes["/recorder"] = RecorderNode(parameter_overrides=overrides_of("/recorder"), **kw)
-        nodes["/coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("/coordinator"), **kw)
+        recorder = nodes["recorder"] = RecorderNode(parameter_overrides=overrides_of("recorder"), **kw)
+        nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
         for key in params:
-            if key.endswith("/arm_module"):
-                ns = key.rsplit("/", 1)[0]
-                nodes[key] = ArmModuleNode(parameter_overrides=overrides_of(key), namespace=ns, **kw)
-        if "/sequencer" in params:
-            nodes["/sequencer"] = SequencerNode(parameter_overrides=overrides_of("/sequencer"), **kw)
-        bridge = nodes["/sim_bridge"] = SimBridgeNode(parameter_overrides=overrides_of("/sim_bridge"), **kw)
+            name = key.rsplit("/", 1)[-1]
+            if name.startswith("arm_module_"):
+                nodes[name] = ArmModuleNode(name, parameter_overrides=overrides_of(name), **kw)
+        if "/**/sequencer" in params:
+            nodes["sequencer"] = SequencerNode(parameter_overrides=overrides_of("sequencer"), **kw)
+        bridge = nodes["sim_bridge"] = SimBridgeNode(parameter_overrides=overrides_of("sim_bridge"), **kw)
         executor = make_executor(context)
         for n in nodes.values():
             executor.add_node(n)

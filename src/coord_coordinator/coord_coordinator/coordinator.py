@@ -1,9 +1,11 @@
 """The coordinator's per-step logic, without middleware.
 
-It collects each arm's contact state for a stamp; once every arm the group needs
-has reported, it estimates the object state (estimation.py), applies the group's
-pending changes (group.py) and computes psi_i and F_s,i for that stamp with the
-group's law, weights and load split (distributors.py).
+It groups the arms' contact states into steps (sync.py: stamps within a
+tolerance, as drivers are never in step); for each step that is due (every
+`coordinator.period_steps`-th), it applies the group's pending changes
+(group.py), estimates the object state (estimation.py) and computes psi_i and
+F_s,i with the group's law, weights and load split (distributors.py). Each arm's
+command carries that arm's own stamp of the step.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import pinocchio as pin
 from coord_common.config import Scenario
 from coord_common.distribution import capacity_weights, weighted_pinv
 from coord_common.object_model import ObjectModel
-from coord_common.stamps import seconds
+from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator_law import (
     CoordinatorLaw,
     CoordinatorOutput,
@@ -22,8 +24,9 @@ from coord_coordinator.coordinator_law import (
     coordinator_from_scenario,
 )
 from coord_coordinator.distributors import make_split
-from coord_coordinator.estimation import ExternalOdometry, make_estimator
+from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_estimator
 from coord_coordinator.group import GroupMembership
+from coord_coordinator.sync import StepSync
 
 
 class CoordinatorCore:
@@ -44,8 +47,15 @@ class CoordinatorCore:
         self._laws: dict[tuple[str, ...], CoordinatorLaw] = {}
         self._base_P_of: dict[tuple[str, ...], np.ndarray] = {}  # P of each group before ramps
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
-        self._contacts: dict[int, dict[str, tuple[pin.SE3, np.ndarray]]] = {}
-        self.last_stamp: int | None = None
+        self._last_accel: tuple[tuple[str, ...], np.ndarray] | None = None  # (group, a) commanded last
+        self.clock = StepClock(scenario.dt)
+        timing = scenario.coordinator
+        self.period_steps = timing.period_steps
+        self.predict_delay = timing.predict_delay
+        self.sample_mid_step = timing.sample_mid_step
+        self.sync = StepSync(int(round(timing.sync_tolerance_steps * self.clock.dt_ns)))
+        self.last_stamp: int | None = None  # the reference stamp of the last step formed
+        self.step_stamps: dict[str, int] = {}  # each arm's stamp in the last step formed
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
@@ -152,53 +162,76 @@ class CoordinatorCore:
     def on_object_odom(self, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
         if not isinstance(self.estimator, ExternalOdometry):
             raise ValueError("object odometry given, but the state comes from the contact states")
-        self.estimator.on_odometry(ns, X, twist)
-        return self._maybe_compute(ns)
+        self.sync.add(OBJECT_SOURCE, ns, (X, twist), needed=True)
+        return self._maybe_compute()
 
     def on_contact(self, arm: str, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
+        """An arm's contact state; returns psi and F_s once a step is complete (and due)."""
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
         needed = self.group.needed()
-        if self.last_stamp is not None and ns <= self.last_stamp:
-            if arm not in needed:
-                return None  # an arm outside the group: its contact state is not waited for
-            raise ValueError(f"{arm}: contact state stamped {ns} ns is not newer than the last step computed")
-        if not needed:
-            return None  # no group: nothing to compute
-        self._contacts.setdefault(ns, {})[arm] = (X, twist)
-        return self._maybe_compute(ns)
+        try:
+            self.sync.add(arm, ns, (X, twist), needed=arm in needed)
+        except ValueError as exc:
+            raise ValueError(f"{arm}: contact state {exc}") from None
+        return self._maybe_compute()
 
     # ------------------------------------------------------------------ a step
-    def _ready(self, ns: int) -> bool:
-        got = self._contacts.get(ns, {})
+    def _sources(self) -> list[str]:
         needed = self.group.needed()
-        if not needed:
-            return False
-        return all(a in got for a in needed) and self.estimator.ready(ns)
+        return needed + list(self.estimator.sources) if needed else []
 
-    def _maybe_compute(self, ns: int) -> CoordinatorOutput | None:
-        if not self._ready(ns):
-            return None
+    def _maybe_compute(self) -> CoordinatorOutput | None:
+        out = None
+        while (step := self.sync.next_step(self._sources())) is not None:
+            out = self._compute(step) or out
+        return out
+
+    def _compute(self, step: dict) -> CoordinatorOutput | None:
+        ref = next(a for a in self.all_arms if a in step)  # the time base: this arm's stamps
+        ns = step[ref][0]
+        k = self.clock.steps_between(self.sync.origin[ref], ns)
+        self.last_stamp = ns
+        self.step_stamps = {a: v[0] for a, v in step.items() if a in self.all_arms}
+        if round(k) % self.period_steps:
+            return None  # multi-rate: not this step; the arms keep the newest command
         if self.group.apply_requests(ns):
             self._select()
             self.group.update_leave_checks()
         members = self.group.members
         if not members:
-            self._contacts.pop(ns, None)
-            self.last_stamp = ns
             return None
-        contacts = self._contacts.pop(ns)
-        for old in [k for k in self._contacts if k < ns]:
-            del self._contacts[old]  # a step that never completed
-        q, v = self.estimator.estimate(ns, contacts, members, self.law.model)
-        self.last_stamp = ns
+        contacts = {a: v[1] for a, v in step.items()}
+        q, v = self.estimator.estimate(contacts, members, self.law.model)
         self._last_state = (q, v)
-        t = seconds(ns)  # scenario time is sim time: the bridge's clock starts at 0
         lam, scales = self.group.ramped(ns)
         P = self._base_P_of[tuple(members)]
         if scales is not None:  # each arm's block of P over its s (P stays symmetric)
             s6 = np.repeat(scales, 6)
             P = P / s6 if P.ndim == 1 else P / np.sqrt(np.outer(s6, s6))
             check_weights(P, 6 * len(members))
+        # Trajectory time: from the start of the run, in the reference arm's stamps
+        # (only differences of stamps are used: they may start anywhere).
+        t = seconds(ns - self.sync.origin[ref])
+        if self.predict_delay or self.sample_mid_step:
+            q, v, t = self._compensate(q, v, t, members)
         distribute = self.split.distributor(members, self.law)
-        return self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
+        out = self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
+        self._last_accel = (tuple(members), out.accel)
+        return out
+
+    def _compensate(self, q: np.ndarray, v: np.ndarray, t: float, members: list[str]):
+        """The command computed now is applied one step later and held for the period:
+        predict the state it will meet (the last commanded acceleration acts over the
+        step), and sample x_d in the middle of the period it is held over."""
+        dt = self.clock.dt
+        if self.predict_delay:
+            t += dt
+            last = self._last_accel
+            a = last[1] if last is not None and last[0] == tuple(members) else np.zeros_like(v)
+            model = self.law.model.model
+            q = pin.integrate(model, q, v * dt + 0.5 * dt * dt * a)
+            v = v + dt * a
+        if self.sample_mid_step:
+            t += 0.5 * self.period_steps * dt
+        return q, v, t

@@ -1,9 +1,9 @@
 """coordinator: the object-level half of the decentralized law (40)-(43).
 
-Subscribes each arm's /<arm>/contact_odom (or /object/odom when
-state_source = object_odom); publishes /<arm>/psi and /<arm>/f_s with the
-stamp of the state they were computed from, plus diagnostics.
-Parameters: docs/interfaces.md.
+Subscribes each arm's <arm>/contact_state (and object/odom when state_source =
+object_odom); publishes <arm>/command (psi_i and F_s,i in one message) with that
+arm's own stamp of the state they were computed from, the group, and decimated
+diagnostics. Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -21,13 +21,15 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from coord_common.arm_model import order_joint_state
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
-from coord_ros.params import declare_scenario, declare_validated
+from coord_ros.params import declare_scenario, declare_validated, positive
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
+    command_fill,
     group_to_msg,
+    msg_to_contact_state,
     msg_to_pose,
     msg_to_vec6,
     set_stamp,
@@ -52,12 +54,18 @@ class CoordinatorNode(Node):
         self.names = self.core.all_arms
         self._log = Throttle(1.0)
         self.rejections = Rejections(self.get_logger())
-        self.psi_pub, self.fs_pub = {}, {}
+        diag_period = declare_validated(
+            self, "diagnostics_period_s", 0.02, "period of the decimated diagnostics (coordinator/error)", positive
+        )
+        self._diag_every = max(1, int(round(diag_period / scn.dt)))
+        self._computed = 0
+        self.command_pub = {}
+        self._command = {}
         for a in self.names:
-            self.psi_pub[a] = self.create_publisher(AccelStamped, topic(a, "psi"), CONTROL_QOS)
-            self.fs_pub[a] = self.create_publisher(WrenchStamped, topic(a, "f_s"), CONTROL_QOS)
+            self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
+            self._command[a] = JointState()
             self.create_subscription(
-                Odometry, topic(a, "contact_odom"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS
+                JointState, topic(a, "contact_state"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS
             )
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
             self.create_subscription(
@@ -65,7 +73,7 @@ class CoordinatorNode(Node):
             )
             self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_QOS)
             self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_QOS)
-        self.group_pub = self.create_publisher(DiagnosticArray, "/coordinator/group", STATE_QOS)
+        self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
         if self.core.split.arm_states is not None:
@@ -74,35 +82,20 @@ class CoordinatorNode(Node):
                     JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
                 )
         if source == "object_odom":
-            self.create_subscription(Odometry, "/object/odom", self._on_object, CONTROL_QOS)
-        self.err_pub = self.create_publisher(TwistStamped, "/coordinator/error", CONTROL_QOS)
-        self.fi_pub = self.create_publisher(Float64MultiArray, "/coordinator/internal_force", CONTROL_QOS)
-        self._psi, self._fs, self._err, self._fi = AccelStamped(), WrenchStamped(), TwistStamped(), Float64MultiArray()
-        for m in (self._psi, self._fs, self._err):
-            m.header.frame_id = WORLD_FRAME
+            self.create_subscription(Odometry, "object/odom", self._on_object, CONTROL_QOS)
+        self.err_pub = self.create_publisher(TwistStamped, "coordinator/error", CONTROL_QOS)
+        self.fi_pub = self.create_publisher(Float64MultiArray, "coordinator/internal_force", CONTROL_QOS)
+        self._err, self._fi = TwistStamped(), Float64MultiArray()
+        self._err.header.frame_id = WORLD_FRAME
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
-    def _parse(self, what: str, msg: Odometry):
+    def _on_contact(self, arm: str, msg: JointState) -> None:
         try:
-            X = msg_to_pose(msg.pose.pose)
-            tw = msg_to_vec6(msg.twist.twist.linear, msg.twist.twist.angular)
-            if not (np.all(np.isfinite(X.translation)) and np.all(np.isfinite(tw))):
-                raise ValueError("non-finite pose or twist")
-            return stamp_ns(msg.header.stamp), X, tw
+            out = self.core.on_contact(arm, *msg_to_contact_state(msg))
         except ValueError as exc:
-            self.rejections.reject(what, exc)
-            return None
-
-    def _on_contact(self, arm: str, msg: Odometry) -> None:
-        parsed = self._parse(f"/{arm}/contact_odom", msg)
-        if parsed is None:
+            self.rejections.reject(f"{arm}/contact_state", exc)
             return
-        try:
-            out = self.core.on_contact(arm, *parsed)
-        except ValueError as exc:
-            self.rejections.reject(f"/{arm}/contact_odom", exc)
-            return
-        self._publish(parsed[0], out)
+        self._publish(out)
 
     def _on_capacity(self, arm: str, msg: WrenchStamped) -> None:
         try:
@@ -111,13 +104,13 @@ class CoordinatorNode(Node):
             if changed and self._log("weights"):
                 self.get_logger().info(f"P from capacities (diagonal): {np.round(self.core.weights, 6).tolist()}")
         except ValueError as exc:
-            self.rejections.reject(f"/{arm}/capacity", exc)
+            self.rejections.reject(f"{arm}/capacity", exc)
 
     def _on_mode(self, arm: str, msg: String) -> None:
         try:
             self.core.on_mode(arm, msg.data)
         except ValueError as exc:
-            self.rejections.reject(f"/{arm}/mode", exc)
+            self.rejections.reject(f"{arm}/mode", exc)
         self._publish_group()
 
     def _on_grasp(self, arm: str, msg: Bool) -> None:
@@ -140,16 +133,23 @@ class CoordinatorNode(Node):
             joint_names = self.core.split.arm_states.models[arm].joint_names
             q, v = order_joint_state(joint_names, msg.name, msg.position, msg.velocity)
         except ValueError as exc:
-            self.rejections.reject(f"/{arm}/joint_states", exc)
+            self.rejections.reject(f"{arm}/joint_states", exc)
             return
         self.core.on_joint_state(arm, q, v)
 
     def _on_object(self, msg: Odometry) -> None:
-        parsed = self._parse("/object/odom", msg)
-        if parsed is not None:
-            self._publish(parsed[0], self.core.on_object_odom(*parsed))
+        try:
+            X = msg_to_pose(msg.pose.pose)
+            tw = msg_to_vec6(msg.twist.twist.linear, msg.twist.twist.angular)
+            if msg.header.frame_id != WORLD_FRAME or not np.all(np.isfinite(tw)):
+                raise ValueError(f"expected a finite twist in frame {WORLD_FRAME!r}")
+            out = self.core.on_object_odom(stamp_ns(msg.header.stamp), X, tw)
+        except ValueError as exc:
+            self.rejections.reject("object/odom", exc)
+            return
+        self._publish(out)
 
-    def _publish(self, ns: int, out) -> None:
+    def _publish(self, out) -> None:
         self._publish_group()  # membership first: a dropped arm waits for this or a command
         if out is None:
             return
@@ -163,21 +163,22 @@ class CoordinatorNode(Node):
                 f"torque-limited QP infeasible {self.core.qp_fallbacks} times so far: "
                 "used G_P^+ instead (the arms clip what exceeds their limits)"
             )
-        for m in (self._psi, self._fs, self._err):
-            set_stamp(m.header.stamp, ns)
-        for i, a in enumerate(self.core.members):
-            vec6_to_msg(out.psi[6 * i : 6 * i + 6], self._psi.accel.linear, self._psi.accel.angular)
-            vec6_to_msg(out.f_s[6 * i : 6 * i + 6], self._fs.wrench.force, self._fs.wrench.torque)
-            self.psi_pub[a].publish(self._psi)
-            self.fs_pub[a].publish(self._fs)
-        vec6_to_msg(out.error, self._err.twist.linear, self._err.twist.angular)
-        self.err_pub.publish(self._err)
+        stamps = self.core.step_stamps
+        for i, a in enumerate(self.core.members):  # each arm's command in that arm's own stamp
+            m = self._command[a]
+            command_fill(m, stamps[a], out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6])
+            self.command_pub[a].publish(m)
         fi = np.zeros(6 * len(self.names))  # 6 per scenario arm, zero outside the group
         for i, a in enumerate(self.core.members):
             j = self.names.index(a)
             fi[6 * j : 6 * j + 6] = out.f_internal[6 * i : 6 * i + 6]
         self._fi.data = fi.tolist()
         self.fi_pub.publish(self._fi)
+        if self._computed % self._diag_every == 0:
+            set_stamp(self._err.header.stamp, self.core.last_stamp)
+            vec6_to_msg(out.error, self._err.twist.linear, self._err.twist.angular)
+            self.err_pub.publish(self._err)
+        self._computed += 1
 
 
 def main(argv: list[str] | None = None) -> int:

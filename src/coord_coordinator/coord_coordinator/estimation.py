@@ -18,17 +18,16 @@ from coord_common.object_model import (
     root_velocity_from_world,
 )
 
-Contacts = dict[str, tuple[pin.SE3, np.ndarray]]  # arm -> (tool pose, world-axes twist)
+Contacts = dict[str, tuple[pin.SE3, np.ndarray]]  # source -> (pose, world-axes twist)
+OBJECT_SOURCE = "/object"  # the external estimate's name among the step's sources (no arm can be named so)
 
 
 class ContactEstimator:
     source = "contact_odom"
+    sources: tuple[str, ...] = ()  # beyond the members' contact states
 
-    def ready(self, ns: int) -> bool:
-        return True
-
-    def estimate(self, ns: int, contacts: Contacts, members: list[str], model: ObjectModel):
-        """(q, v) of the object model from the members' contact states at stamp ns."""
+    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel):
+        """(q, v) of the object model from the members' contact states of one step."""
         return estimate_root_state(
             [contacts[a][0] for a in members], [contacts[a][1] for a in members], model.grasp_placements()
         )
@@ -36,20 +35,10 @@ class ContactEstimator:
 
 class ExternalOdometry:
     source = "object_odom"
+    sources = (OBJECT_SOURCE,)
 
-    def __init__(self):
-        self._object: dict[int, tuple[pin.SE3, np.ndarray]] = {}
-
-    def on_odometry(self, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
-        self._object[ns] = (X, twist)
-
-    def ready(self, ns: int) -> bool:
-        return ns in self._object
-
-    def estimate(self, ns: int, contacts: Contacts, members: list[str], model: ObjectModel):
-        X, tw = self._object.pop(ns)
-        for old in [k for k in self._object if k < ns]:
-            del self._object[old]
+    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel):
+        X, tw = contacts[OBJECT_SOURCE]
         return root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
 
 

@@ -26,6 +26,7 @@ from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
     STATE_QOS,
+    msg_to_command,
     msg_to_group,
     msg_to_pose,
     msg_to_vec6,
@@ -61,19 +62,21 @@ class RecorderNode(Node):
                 WrenchStamped, topic(a, "grasp_wrench_truth"), lambda m, a=a: self._on_wrench(a, m), CONTROL_QOS
             )
             self._inputs.append(
-                self.create_subscription(WrenchStamped, topic(a, "f_s"), lambda m, a=a: self._on_fs(a, m), CONTROL_QOS)
+                self.create_subscription(
+                    JointState, topic(a, "command"), lambda m, a=a: self._on_command(a, m), CONTROL_QOS
+                )
             )
         self._inputs.append(
-            self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
+            self.create_subscription(Float64MultiArray, "coordinator/internal_force", self._on_fi, CONTROL_QOS)
         )
         self._ready_timer = self.create_timer(0.02, self._subscribe_truth_when_ready)
-        self.create_subscription(DiagnosticArray, "/sim/diagnostics", self._on_diag, LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, "sim/diagnostics", self._on_diag, LATCHED_QOS)
         # Mode switching: group membership by stamp, the gripper, each arm's mode, torque steps.
         self._modes: dict[str, str] = {}
         self.switches: list[dict] = []
         self.events: list[dict] = []
-        self.create_subscription(DiagnosticArray, "/coordinator/group", self._on_group, STATE_QOS)
-        self.create_subscription(DiagnosticArray, "/sequencer/events", self._on_event, STATE_QOS)
+        self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_QOS)
+        self.create_subscription(DiagnosticArray, "sequencer/events", self._on_event, STATE_QOS)
         for a in self.names:
             self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_QOS)
             self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_QOS)
@@ -93,7 +96,7 @@ class RecorderNode(Node):
         try:
             ns, group = msg_to_group(m)
         except ValueError as exc:
-            self.rejections.reject("/coordinator/group", exc)
+            self.rejections.reject("coordinator/group", exc)
             return
         self.eval.add_group(ns, tuple(a for a in self.names if group.get(a, {}).get("status", OUT) != OUT))
 
@@ -106,7 +109,7 @@ class RecorderNode(Node):
             try:
                 t = float(kv.get("time", "nan"))
             except ValueError:
-                self.rejections.reject("/sequencer/events", f"time {kv.get('time')!r}")
+                self.rejections.reject("sequencer/events", f"time {kv.get('time')!r}")
                 continue
             self.events.append(
                 {
@@ -123,10 +126,14 @@ class RecorderNode(Node):
     def _on_js(self, arm: str, m: JointState) -> None:
         self.eval.add_applied_torque(stamp_ns(m.header.stamp), arm, np.asarray(m.effort))
 
-    # The internal-force stamp is not in the message: it follows the f_s of the same step.
-    def _on_fs(self, arm: str, m: WrenchStamped) -> None:
-        ns = stamp_ns(m.header.stamp)
-        self.eval.add_command(ns, arm, msg_to_vec6(m.wrench.force, m.wrench.torque))
+    # The internal-force stamp is not in the message: it follows the commands of the same step.
+    def _on_command(self, arm: str, m: JointState) -> None:
+        try:
+            ns, _, f_s = msg_to_command(m)
+        except ValueError as exc:
+            self.rejections.reject(f"{arm}/command", exc)
+            return
+        self.eval.add_command(ns, arm, f_s)
         self._last_fs_ns = ns
         self._drain()
 
@@ -138,7 +145,7 @@ class RecorderNode(Node):
         """Only once the coordinator's outputs are matched, so no early command is
         lost (runs stay comparable sample for sample)."""
         if self._odom_sub is None and all(sub.get_publisher_count() >= 1 for sub in self._inputs):
-            self._odom_sub = self.create_subscription(Odometry, "/object/odom_truth", self._on_odom, CONTROL_QOS)
+            self._odom_sub = self.create_subscription(Odometry, "object/odom_truth", self._on_odom, CONTROL_QOS)
             self._ready_timer.cancel()
 
     def _on_odom(self, m: Odometry) -> None:

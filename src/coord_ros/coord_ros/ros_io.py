@@ -1,25 +1,22 @@
 """Topic names, QoS, stamps and message <-> numpy conversions shared by every node.
 
-Topics (per arm namespace /<arm>; REP 103 frames, SI units):
-  /<arm>/joint_states                sensor_msgs/JointState       bridge -> arm module
-  /<arm>/effort_controller/commands  std_msgs/Float64MultiArray   arm module -> bridge
-  /<arm>/contact_odom                nav_msgs/Odometry            arm module -> coordinator
-  /<arm>/psi                         geometry_msgs/AccelStamped   coordinator -> arm module
-  /<arm>/f_s                         geometry_msgs/WrenchStamped  coordinator -> arm module
-  /<arm>/grasp                       std_srvs/SetBool             bridge service
-  /<arm>/grasp_wrench_truth          geometry_msgs/WrenchStamped  bridge, evaluation only
-  /object/odom_truth                 nav_msgs/Odometry            bridge, evaluation only
-  /object/odom                       nav_msgs/Odometry            optional external estimate
-  /coordinator/error                 geometry_msgs/TwistStamped   coordinator diagnostics
-  /coordinator/internal_force        std_msgs/Float64MultiArray   F_Ic commanded (6k)
-  /sim/diagnostics                   diagnostic_msgs/DiagnosticArray  bridge counters
-  /clock                             rosgraph_msgs/Clock          bridge
+Topics, relative (a cell namespace moves the whole graph; an arm module runs in
+its arm's namespace <arm>). REP 103 frames, SI units:
+  <arm>/joint_states                sensor_msgs/JointState       driver (bridge) -> arm module
+  <arm>/effort_controller/commands  std_msgs/Float64MultiArray   arm module -> driver (bridge)
+  <arm>/contact_state               sensor_msgs/JointState       arm module -> coordinator (CONTACT_STATE)
+  <arm>/command                     sensor_msgs/JointState       coordinator -> arm module (COMMAND)
+  <arm>/capacity                    geometry_msgs/WrenchStamped  arm module -> coordinator, decimated
+  <arm>/grasp                       std_srvs/SetBool             bridge service (the gripper)
+  object/odom                       nav_msgs/Odometry            optional external estimate
+  coordinator/error                 geometry_msgs/TwistStamped   coordinator diagnostics, decimated
+  /clock                            rosgraph_msgs/Clock          bridge, when a node needs sim time
 Mode switching (docs/modes.md):
-  /<arm>/set_cooperative             std_srvs/SetBool             arm module service
-  /<arm>/tool_target                 geometry_msgs/PoseStamped    -> arm module (independent mode)
-  /<arm>/mode                        std_msgs/String              arm module, transient local
-  /<arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local
-  /coordinator/group                 diagnostic_msgs/DiagnosticArray  coordinator, transient local
+  <arm>/set_cooperative             std_srvs/SetBool             arm module service
+  <arm>/tool_target                 geometry_msgs/PoseStamped    -> arm module (independent mode)
+  <arm>/mode                        std_msgs/String              arm module, transient local
+  <arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local
+  coordinator/group                 diagnostic_msgs/DiagnosticArray  coordinator, transient local
 """
 
 from __future__ import annotations
@@ -56,7 +53,8 @@ STATE_QOS = QoSProfile(
 
 
 def topic(arm: str, name: str) -> str:
-    return f"/{arm}/{name}"
+    """An arm's topic as a node outside the arm's namespace names it (relative)."""
+    return f"{arm}/{name}"
 
 
 # ---------------------------------------------------------------- stamps
@@ -133,3 +131,57 @@ def msg_to_group(msg) -> tuple[int, dict[str, dict]]:
             "note": kv.get("note", ""),
         }
     return stamp_ns(msg.header.stamp), out
+
+
+# ---------------------------------------------------------------- the control path: one message per hop
+# Both hops carry a stamped vector in sensor_msgs/JointState's `position` (the cheapest
+# standard type with a header, measured by coord_bringup.bench_messages), each entry
+# named, so `ros2 topic echo` shows what it is and a wrong layout is refused.
+CONTACT_STATE = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz")
+COMMAND = ("psi_x", "psi_y", "psi_z", "psi_rx", "psi_ry", "psi_rz", "f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
+
+
+def contact_state_fill(msg, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
+    """The tool (grasp) frame's pose in `world` and its twist [v; w] at the tool
+    origin, world axes, stamped with the joint state it comes from."""
+    set_stamp(msg.header.stamp, ns)
+    if not msg.name:
+        msg.header.frame_id = WORLD_FRAME
+        msg.name = list(CONTACT_STATE)
+    t, q = pose_to_wire(X)
+    msg.position = [*t.tolist(), *q.tolist(), *np.asarray(twist, dtype=float).tolist()]
+
+
+def msg_to_contact_state(msg) -> tuple[int, pin.SE3, np.ndarray]:
+    """(stamp, pose, twist) of a contact state; ValueError on a wrong layout, frame,
+    quaternion or a non-finite value."""
+    _check_layout(msg, CONTACT_STATE, "contact state")
+    p = np.asarray(msg.position, dtype=float)
+    if not np.all(np.isfinite(p)):
+        raise ValueError("non-finite pose or twist")
+    return stamp_ns(msg.header.stamp), pose_from_wire(p[:3], p[3:7]), p[7:]
+
+
+def command_fill(msg, ns: int, psi: np.ndarray, f_s: np.ndarray) -> None:
+    """psi_i (the grasp frame's desired classical acceleration) and F_s,i (the wrench
+    to apply to the object), world axes at the grasp origin, stamped with the arm's
+    contact state they were computed from."""
+    set_stamp(msg.header.stamp, ns)
+    if not msg.name:
+        msg.header.frame_id = WORLD_FRAME
+        msg.name = list(COMMAND)
+    msg.position = [*np.asarray(psi, dtype=float).tolist(), *np.asarray(f_s, dtype=float).tolist()]
+
+
+def msg_to_command(msg) -> tuple[int, np.ndarray, np.ndarray]:
+    """(stamp, psi, f_s); ValueError on a wrong layout or frame (values are the core's to check)."""
+    _check_layout(msg, COMMAND, "command")
+    p = np.asarray(msg.position, dtype=float)
+    return stamp_ns(msg.header.stamp), p[:6], p[6:]
+
+
+def _check_layout(msg, names: tuple[str, ...], what: str) -> None:
+    if msg.header.frame_id != WORLD_FRAME:
+        raise ValueError(f"{what} in frame {msg.header.frame_id!r}, expected {WORLD_FRAME!r}")
+    if len(msg.position) != len(names) or tuple(msg.name) != names:
+        raise ValueError(f"{what}: expected positions named {', '.join(names)}; got {len(msg.position)} values")

@@ -97,9 +97,9 @@ class SimBridgeNode(Node):
             m = JointState()
             m.name = list(self.joint_names[a])
             self._js_msgs[a] = m
-        self.odom_pub = self.create_publisher(Odometry, "/object/odom_truth", CONTROL_QOS)
+        self.odom_pub = self.create_publisher(Odometry, "object/odom_truth", CONTROL_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/sim/diagnostics", LATCHED_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
         self._odom = Odometry()
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = WORLD_FRAME
@@ -156,7 +156,7 @@ class SimBridgeNode(Node):
             problem = "non-finite values"
         if problem:
             self.rejections.reject(
-                f"/{arm}/effort_controller/commands", problem, "the last safe command stays in force"
+                f"{arm}/effort_controller/commands", problem, "the last safe command stays in force"
             )
             return
         self.last_cmd[arm] = tau

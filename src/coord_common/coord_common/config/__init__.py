@@ -10,7 +10,7 @@ coord_common.scenario_checks.
 """
 
 from coord_common.config.arms import ArmSpec
-from coord_common.config.control import ControllerSpec, DistributionSpec, SqueezeSpec
+from coord_common.config.control import ControllerSpec, CoordinatorSpec, DistributionSpec, SqueezeSpec
 from coord_common.config.environment import SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
 from coord_common.config.modes import EventSpec, ModesSpec, TargetSpec
@@ -25,6 +25,7 @@ __all__ = [
     "ArmSpec",
     "ConfigError",
     "ControllerSpec",
+    "CoordinatorSpec",
     "DistributionSpec",
     "EventSpec",
     "ModesSpec",

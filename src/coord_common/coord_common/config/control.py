@@ -8,7 +8,20 @@ from typing import Any
 import numpy as np
 
 from coord_common.config.errors import ConfigError
-from coord_common.config.readers import SPD, Context, Gain, ListOf, MappingOf, Nullable, Number, Reader, String, join
+from coord_common.config.readers import (
+    SPD,
+    Bool,
+    Context,
+    Gain,
+    Integer,
+    ListOf,
+    MappingOf,
+    Nullable,
+    Number,
+    Reader,
+    String,
+    join,
+)
 from coord_common.config.schema import Section, key
 
 
@@ -133,3 +146,42 @@ class DistributionSpec:
 
 
 DISTRIBUTION = Section.of(DistributionSpec, checks=(_diagonal_for_capacity, _weights_fit_method))
+
+
+def _tolerance_within_a_step(v: float, path: str, ctx: Context) -> None:
+    if v > 1.0:
+        raise ConfigError(path, "must be at most 1 step: two states a step apart are two steps")
+
+
+@dataclass(frozen=True)
+class CoordinatorSpec:
+    period_steps: int = key(
+        Integer(minimum=1),
+        1,
+        "the coordinator computes ψ and F_s every n-th step; the arm modules use the newest (multi-rate, memo 3.4)",
+        init_default=True,
+    )
+    predict_delay: bool = key(
+        Bool(),
+        False,
+        "compute the law at the object state predicted for the step the command is applied at (one step after "
+        "the state it is computed from), from the estimate and the last commanded acceleration",
+        init_default=True,
+    )
+    sample_mid_step: bool = key(
+        Bool(),
+        False,
+        "sample x_d(t) half a step after the step the command is applied at: where the torque, held over the "
+        "step, acts on average",
+        init_default=True,
+    )
+    sync_tolerance_steps: float = key(
+        Number("steps", positive=True),
+        0.5,
+        "the arms' contact states of one step may differ in stamp by at most this (drivers are never in step)",
+        check=_tolerance_within_a_step,
+        init_default=True,
+    )
+
+
+COORDINATOR = Section.of(CoordinatorSpec)

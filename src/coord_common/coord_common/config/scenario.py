@@ -8,7 +8,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coord_common.config.arms import ARMS, ArmSpec
-from coord_common.config.control import CONTROLLER, DISTRIBUTION, ControllerSpec, DistributionSpec
+from coord_common.config.control import (
+    CONTROLLER,
+    COORDINATOR,
+    DISTRIBUTION,
+    ControllerSpec,
+    CoordinatorSpec,
+    DistributionSpec,
+)
 from coord_common.config.environment import ENVIRONMENT, SIM, SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
 from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
@@ -44,6 +51,7 @@ class Scenario:
     table: TableSpec | None = None
     schedule: tuple[EventSpec, ...] = ()
     raw: dict = field(repr=False, default_factory=dict)
+    coordinator: CoordinatorSpec = field(default_factory=CoordinatorSpec)
 
     @property
     def arm_names(self) -> list[str]:
@@ -84,6 +92,7 @@ ROOT = Section(
         "arms": Key(ARMS, doc="the arms, by name (a ROS name part: letters, digits, _)"),
         "trajectory": Key(TRAJECTORY, doc="the desired object path x_d(t)"),
         "controller": Key(CONTROLLER, {}, "the coordinated law (17), (30), (36)–(44)"),
+        "coordinator": Key(COORDINATOR, {}, "how the coordinator runs: its rate, delay compensation, stamp matching"),
         "sim": Key(SIM, {}, "the simulator"),
         "distribution": Key(DISTRIBUTION, {}, "the load distribution"),
         "modes": Key(MODES, {}, "mode switching (45)–(46), docs/modes.md"),
@@ -117,6 +126,7 @@ def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario
         v["environment"]["table"],
         tuple(sorted(v["schedule"], key=lambda ev: ev.time)),
         raw,
+        v["coordinator"],
     )
 
 
