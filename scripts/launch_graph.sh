@@ -71,7 +71,7 @@ trap 'exit 130' INT TERM
 run_node coordinator coord_coordinator coordinator
 for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__node:=arm_module_$a"; done
 [ "$schedule" = yes ] && run_node sequencer coord_bringup sequencer
-run_node sim_bridge coord_sim_bridge sim_bridge
+run_node sim_bridge coord_sim_bridge sim_bridge -p "summary_file:=$out/logs/sim_bridge.json"
 bridge_pid="${pids[-1]}"
 echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); logs in $out/logs" >&2
 

@@ -88,12 +88,12 @@ def test_the_coordinator_computes_every_nth_step_and_the_arms_wait_for_that(tran
 
 
 def test_delay_compensation_evaluates_the_law_where_the_command_will_act(transport):
-    """predict_delay: the law at the state one step on (the last commanded acceleration
-    acting over the step) and at that step's time; sample_mid_step: x_d half the held
-    period later still. Both off, the law of the state itself."""
+    """predict_delay_steps = 1 and sample_mid_step: the law at the state predicted for
+    one step on plus half the held period (the last commanded acceleration acting
+    meanwhile), and at that time. Both off, the law of the state itself."""
     scn = load_scenario(
         scenario_path("two_arm_transport"),
-        ["coordinator.predict_delay=true", "coordinator.sample_mid_step=true", "coordinator.period_steps=2"],
+        ["coordinator.predict_delay_steps=1", "coordinator.sample_mid_step=true", "coordinator.period_steps=2"],
     )
     core = CoordinatorCore(scn)
     twist = np.array([0.05, -0.02, 0.1, 0.0, 0.0, 0.3])  # every grasp moving with the object
@@ -109,11 +109,12 @@ def test_delay_compensation_evaluates_the_law_where_the_command_will_act(transpo
         outs.append(out)
     q, v = core._last_state
     dt = scn.dt
+    h = dt + 0.5 * 2 * dt  # one step of delay, then half the 2-step period
     a_prev = outs[0].accel
-    q_pred = pin.integrate(core.law.model.model, q, v * dt + 0.5 * dt * dt * a_prev)
-    v_pred = v + dt * a_prev
+    q_pred = pin.integrate(core.law.model.model, q, v * h + 0.5 * h * h * a_prev)
+    v_pred = v + h * a_prev
     t = 2 * dt  # the run started with the first state, two steps before
-    ref = core.law.compute(t + dt + 0.5 * 2 * dt, q_pred, v_pred)
+    ref = core.law.compute(t + h, q_pred, v_pred)
     np.testing.assert_allclose(outs[1].psi, ref.psi, atol=1e-12)
     np.testing.assert_allclose(outs[1].f_s, ref.f_s, atol=1e-9)
     plain = core.law.compute(t, q, v)

@@ -21,6 +21,7 @@ from std_srvs.srv import SetBool
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
 from coord_common.cell import initial_joint_positions
 from coord_common.modes import HOLD
+from coord_ros.cdr import CdrError, JointStateDecoder, encode_float64_array
 from coord_ros.params import declare_scenario, declare_settle, declare_timing, declare_validated, positive
 from coord_ros.peers import PeerGate
 from coord_ros.rejections import Rejections
@@ -28,12 +29,12 @@ from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
-    contact_state_fill,
-    msg_to_command,
+    contact_state_encoder,
+    contact_state_values,
+    decode_command,
     msg_to_group,
     msg_to_pose,
     set_stamp,
-    stamp_ns,
     topic,
     vec6_to_msg,
 )
@@ -70,10 +71,13 @@ class ArmModuleNode(Node):
         self._capacity = WrenchStamped()
         self._capacity.header.frame_id = WORLD_FRAME
         self._states = 0
-        self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS)
-        self.command_sub = self.create_subscription(JointState, topic(a, "command"), self._on_command, CONTROL_QOS)
-        self._contact = JointState()
-        self._cmd = Float64MultiArray()
+        # The control path as CDR bytes (coord_ros.cdr): no rclpy message objects per step.
+        self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS, raw=True)
+        self.command_sub = self.create_subscription(
+            JointState, topic(a, "command"), self._on_command, CONTROL_QOS, raw=True
+        )
+        self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
+        self._contact = contact_state_encoder()
         self._pending_since = None
         self._last_mode = None
         # Mode switching (45)-(46), docs/modes.md.
@@ -149,17 +153,16 @@ class ArmModuleNode(Node):
     def _reject(self, what: str, exc: Exception) -> None:
         self.rejections.reject(what, exc, "the last safe command stays in force")
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes) -> None:
         try:
-            q, v = self.core.parse_joint_state(msg.name, msg.position, msg.velocity)
-            ns = stamp_ns(msg.header.stamp)
+            ns, _, names, position, velocity, _ = self._js_decoder.decode(data)
+            q, v = self.core.parse_joint_state(names, position, velocity)
             res = self.core.on_joint_state(ns, q, v)
-        except InputError as exc:
+        except (InputError, CdrError) as exc:
             self._reject(f"{self.arm}/joint_states", exc)
             return
         X, tw = self.core.contact_state()
-        contact_state_fill(self._contact, ns, X, tw)
-        self.contact_pub.publish(self._contact)
+        self.contact_pub.publish(self._contact.encode(ns, contact_state_values(X, tw)))
         if self._states % self._capacity_every == 0:
             set_stamp(self._capacity.header.stamp, ns)
             vec6_to_msg(self.core.capacity(), self._capacity.wrench.force, self._capacity.wrench.torque)
@@ -170,9 +173,9 @@ class ArmModuleNode(Node):
         self._publish_mode()
         self._send(res)
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, data: bytes) -> None:
         try:
-            ns, psi, f_s = msg_to_command(msg)
+            ns, psi, f_s = decode_command(self._command_decoder, data)
             res = self.core.on_command(ns, psi, f_s)
         except (InputError, ValueError) as exc:
             self._reject(f"{self.arm}/command", exc)
@@ -192,8 +195,7 @@ class ArmModuleNode(Node):
             else:
                 self.get_logger().info(text)
             self._last_mode = res.mode
-        self._cmd.data = res.tau.tolist()
-        self.cmd_pub.publish(self._cmd)
+        self.cmd_pub.publish(encode_float64_array(res.tau))
 
 
 def main(argv: list[str] | None = None) -> int:

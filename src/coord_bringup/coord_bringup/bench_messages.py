@@ -23,6 +23,7 @@ CANDIDATES = {
     "Float64MultiArray": ("std_msgs.msg", "Float64MultiArray", "12 floats, no header (the floor)"),
     "JointState": ("sensor_msgs.msg", "JointState", "header, 13 names, 13 positions"),
     "JointState_unnamed": ("sensor_msgs.msg", "JointState", "header, 13 positions, no names"),
+    "JointState_raw": ("sensor_msgs.msg", "JointState", "the same JointState as serialized bytes (raw=True)"),
     "MultiDOFJointState": ("sensor_msgs.msg", "MultiDOFJointState", "header, 1 name, transform, twist"),
     "Odometry": ("nav_msgs.msg", "Odometry", "header, pose and twist with covariances"),
     "AccelStamped": ("geometry_msgs.msg", "AccelStamped", "header, 6 floats (one of a pair)"),
@@ -42,6 +43,12 @@ def _make(name: str):
         msg.position = [0.1] * 13
     elif name == "JointState_unnamed":
         msg.position = [0.1] * 13
+    elif name == "JointState_raw":
+        from rclpy.serialization import serialize_message
+
+        msg.name = [f"v{i}" for i in range(13)]
+        msg.position = [0.1] * 13
+        msg = serialize_message(msg)
     elif name == "MultiDOFJointState":
         from geometry_msgs.msg import Transform, Twist
 
@@ -80,7 +87,7 @@ def _run(role: str, name: str, n: int) -> dict:
         if role == "echo":
             pub.publish(m)
 
-    node.create_subscription(cls, f"/bench/{in_topic}", on_msg, qos)
+    node.create_subscription(cls, f"/bench/{in_topic}", on_msg, qos, raw=name.endswith("_raw"))
     ex = make_executor()
     ex.add_node(node)
     deadline = time.monotonic() + 20.0

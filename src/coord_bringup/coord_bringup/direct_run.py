@@ -31,6 +31,7 @@ from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_sim_bridge.driver import DriverStandIn
 from coord_sim_bridge.sim import PyBulletCell
 
 
@@ -51,6 +52,7 @@ class DirectGraph:
         self.coordinator = CoordinatorCore(scn)
         self.sequence = Sequence(scn)
         self.cell = PyBulletCell(scn, q0, gui=scn.sim.gui)
+        self.driver = DriverStandIn(scn, watchdog_steps=20)
         self.evaluator = Evaluator(scn, command_lag_steps=1 + command_delay_steps)
         if initial_offset is not None:  # watch the error decay from an offset start
             for law in [self.coordinator.law]:
@@ -177,7 +179,9 @@ class DirectGraph:
             if res is None:  # nothing answered this state: the graph would time out here
                 self.missed_steps += 1
                 res = self.arms[a].on_timeout()
-            self.cell.apply_torques(a, res.tau)
+            self.driver.on_command(a, res.tau, self.k)
+            q, v, _ = self.cell.joint_state(a)
+            self.cell.apply_torques(a, self.driver.torque(a, self.k, q, v)[0])
         self.cycle_s.append(time.perf_counter() - c0)
         self.cell.step()
         self.k += 1
@@ -195,6 +199,7 @@ class DirectGraph:
             "steps": self.k,
             "missed_steps": self.missed_steps,
             "rejected_commands": 0,
+            "command_age_steps": self.driver.summary(),
             **self.cell.actuation_summary(),
             "wall_time_s": wall_s,
             "cycle_median_us": float(np.median(cyc) * 1e6),

@@ -51,7 +51,7 @@ class CoordinatorCore:
         self.clock = StepClock(scenario.dt)
         timing = scenario.coordinator
         self.period_steps = timing.period_steps
-        self.predict_delay = timing.predict_delay
+        self.predict_steps = timing.predict_delay_steps
         self.sample_mid_step = timing.sample_mid_step
         self.sync = StepSync(int(round(timing.sync_tolerance_steps * self.clock.dt_ns)))
         self.last_stamp: int | None = None  # the reference stamp of the last step formed
@@ -213,7 +213,7 @@ class CoordinatorCore:
         # Trajectory time: from the start of the run, in the reference arm's stamps
         # (only differences of stamps are used: they may start anywhere).
         t = seconds(ns - self.sync.origin[ref])
-        if self.predict_delay or self.sample_mid_step:
+        if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
         distribute = self.split.distributor(members, self.law)
         out = self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
@@ -221,17 +221,13 @@ class CoordinatorCore:
         return out
 
     def _compensate(self, q: np.ndarray, v: np.ndarray, t: float, members: list[str]):
-        """The command computed now is applied one step later and held for the period:
-        predict the state it will meet (the last commanded acceleration acts over the
-        step), and sample x_d in the middle of the period it is held over."""
-        dt = self.clock.dt
-        if self.predict_delay:
-            t += dt
-            last = self._last_accel
-            a = last[1] if last is not None and last[0] == tuple(members) else np.zeros_like(v)
-            model = self.law.model.model
-            q = pin.integrate(model, q, v * dt + 0.5 * dt * dt * a)
-            v = v + dt * a
-        if self.sample_mid_step:
-            t += 0.5 * self.period_steps * dt
-        return q, v, t
+        """The command computed now takes effect `predict_delay_steps` later and is held
+        for the period (`sample_mid_step`: it acts, on average, half a period after it
+        takes effect). Evaluate the law there: the state predicted that far (the last
+        commanded acceleration acting meanwhile) and x_d at that time, so that the error
+        and the feed-forward refer to the same instant."""
+        h = (self.predict_steps + (0.5 * self.period_steps if self.sample_mid_step else 0.0)) * self.clock.dt
+        last = self._last_accel
+        a = last[1] if last is not None and last[0] == tuple(members) else np.zeros_like(v)
+        q = pin.integrate(self.law.model.model, q, v * h + 0.5 * h * h * a)
+        return q, v + h * a, t + h

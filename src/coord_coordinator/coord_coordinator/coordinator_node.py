@@ -21,15 +21,16 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from coord_common.arm_model import order_joint_state
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
+from coord_ros.cdr import JointStateDecoder
 from coord_ros.params import declare_scenario, declare_validated, positive
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
     WORLD_FRAME,
-    command_fill,
+    command_encoder,
+    decode_contact_state,
     group_to_msg,
-    msg_to_contact_state,
     msg_to_pose,
     msg_to_vec6,
     set_stamp,
@@ -59,13 +60,15 @@ class CoordinatorNode(Node):
         )
         self._diag_every = max(1, int(round(diag_period / scn.dt)))
         self._computed = 0
+        # The control path as CDR bytes (coord_ros.cdr): no rclpy message objects per step.
         self.command_pub = {}
-        self._command = {}
+        self._command = command_encoder()
+        self._contact_decoder = {}
         for a in self.names:
             self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
-            self._command[a] = JointState()
+            self._contact_decoder[a] = JointStateDecoder()
             self.create_subscription(
-                JointState, topic(a, "contact_state"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS
+                JointState, topic(a, "contact_state"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS, raw=True
             )
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
             self.create_subscription(
@@ -89,9 +92,9 @@ class CoordinatorNode(Node):
         self._err.header.frame_id = WORLD_FRAME
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
-    def _on_contact(self, arm: str, msg: JointState) -> None:
+    def _on_contact(self, arm: str, data: bytes) -> None:
         try:
-            out = self.core.on_contact(arm, *msg_to_contact_state(msg))
+            out = self.core.on_contact(arm, *decode_contact_state(self._contact_decoder[arm], data))
         except ValueError as exc:
             self.rejections.reject(f"{arm}/contact_state", exc)
             return
@@ -165,9 +168,8 @@ class CoordinatorNode(Node):
             )
         stamps = self.core.step_stamps
         for i, a in enumerate(self.core.members):  # each arm's command in that arm's own stamp
-            m = self._command[a]
-            command_fill(m, stamps[a], out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6])
-            self.command_pub[a].publish(m)
+            values = np.concatenate([out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6]])
+            self.command_pub[a].publish(self._command.encode(stamps[a], values))
         fi = np.zeros(6 * len(self.names))  # 6 per scenario arm, zero outside the group
         for i, a in enumerate(self.core.members):
             j = self.names.index(a)

@@ -20,13 +20,14 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from coord_common.modes import OUT
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_ros.cdr import JointStateDecoder
 from coord_ros.params import declare_scenario, declare_validated
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
     STATE_QOS,
-    msg_to_command,
+    decode_command,
     msg_to_group,
     msg_to_pose,
     msg_to_vec6,
@@ -49,6 +50,7 @@ class RecorderNode(Node):
         self.runner = declare_validated(self, "runner", "graph", "label of the runner in the report")
         self.names = scn.arm_names
         self.eval = Evaluator(scn)
+        self._decoders: dict[str, JointStateDecoder] = {}
         self.rejections = Rejections(self.get_logger())
         self._last_fs_ns: int | None = None
         self.diag: dict | None = None
@@ -63,7 +65,7 @@ class RecorderNode(Node):
             )
             self._inputs.append(
                 self.create_subscription(
-                    JointState, topic(a, "command"), lambda m, a=a: self._on_command(a, m), CONTROL_QOS
+                    JointState, topic(a, "command"), lambda m, a=a: self._on_command(a, m), CONTROL_QOS, raw=True
                 )
             )
         self._inputs.append(
@@ -127,9 +129,9 @@ class RecorderNode(Node):
         self.eval.add_applied_torque(stamp_ns(m.header.stamp), arm, np.asarray(m.effort))
 
     # The internal-force stamp is not in the message: it follows the commands of the same step.
-    def _on_command(self, arm: str, m: JointState) -> None:
+    def _on_command(self, arm: str, data: bytes) -> None:
         try:
-            ns, _, f_s = msg_to_command(m)
+            ns, _, f_s = decode_command(self._decoders.setdefault(arm, JointStateDecoder()), data)
         except ValueError as exc:
             self.rejections.reject(f"{arm}/command", exc)
             return

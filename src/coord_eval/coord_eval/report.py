@@ -271,6 +271,7 @@ def build_report(
             "torque_limit_margin_min": sim["torque_limit_margin_min"],
             "joint_torque_rms_Nm": sim.get("joint_torque_rms_Nm"),
             "joint_torque_peak_fraction": sim.get("joint_torque_peak_fraction"),
+            "command_age_steps": sim.get("command_age_steps"),
         },
     )
     if scenario.schedule:

@@ -5,6 +5,7 @@ SIGINT/SIGTERM, exit code 2 on a bad parameter or scenario."""
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -65,6 +66,17 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
         raise
     finally:
         if node is not None:
+            _write_stats(node)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def _write_stats(node) -> None:
+    """With COORD_STATS_DIR set (the benchmark), the process's CPU time at exit."""
+    folder = os.environ.get("COORD_STATS_DIR")
+    if not folder:
+        return
+    name = node.get_name()
+    with open(os.path.join(folder, f"{name}.json"), "w") as f:
+        json.dump({"node": name, "cpu_s": time.process_time(), "pid": os.getpid()}, f)

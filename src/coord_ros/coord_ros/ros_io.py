@@ -26,6 +26,7 @@ import pinocchio as pin
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from coord_common.se3 import pose_from_wire, pose_to_wire
+from coord_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 
 WORLD_FRAME = "world"
 
@@ -136,52 +137,87 @@ def msg_to_group(msg) -> tuple[int, dict[str, dict]]:
 # ---------------------------------------------------------------- the control path: one message per hop
 # Both hops carry a stamped vector in sensor_msgs/JointState's `position` (the cheapest
 # standard type with a header, measured by coord_bringup.bench_messages), each entry
-# named, so `ros2 topic echo` shows what it is and a wrong layout is refused.
+# named, so `ros2 topic echo` shows what it is and a wrong layout is refused. The nodes
+# send and take them as CDR bytes (coord_ros.cdr): the typed helpers below are for
+# tools and tests.
 CONTACT_STATE = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz")
 COMMAND = ("psi_x", "psi_y", "psi_z", "psi_rx", "psi_ry", "psi_rz", "f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
 
 
-def contact_state_fill(msg, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
+def contact_state_encoder() -> JointStateEncoder:
+    return JointStateEncoder(WORLD_FRAME, CONTACT_STATE, len(CONTACT_STATE))
+
+
+def command_encoder() -> JointStateEncoder:
+    return JointStateEncoder(WORLD_FRAME, COMMAND, len(COMMAND))
+
+
+def contact_state_values(X: pin.SE3, twist: np.ndarray) -> list[float]:
     """The tool (grasp) frame's pose in `world` and its twist [v; w] at the tool
-    origin, world axes, stamped with the joint state it comes from."""
-    set_stamp(msg.header.stamp, ns)
-    if not msg.name:
-        msg.header.frame_id = WORLD_FRAME
-        msg.name = list(CONTACT_STATE)
+    origin, world axes, as `position` carries them."""
     t, q = pose_to_wire(X)
-    msg.position = [*t.tolist(), *q.tolist(), *np.asarray(twist, dtype=float).tolist()]
+    return [*t.tolist(), *q.tolist(), *np.asarray(twist, dtype=float).tolist()]
+
+
+def parse_contact_state(frame: str, names, position) -> tuple[pin.SE3, np.ndarray]:
+    """(pose, twist) of a contact state; ValueError on a wrong layout, frame,
+    quaternion or a non-finite value."""
+    _check_layout(frame, names, position, CONTACT_STATE, "contact state")
+    p = np.asarray(position, dtype=float)
+    if not np.all(np.isfinite(p)):
+        raise ValueError("non-finite pose or twist")
+    return pose_from_wire(p[:3], p[3:7]), p[7:]
+
+
+def parse_command(frame: str, names, position) -> tuple[np.ndarray, np.ndarray]:
+    """(psi, f_s); ValueError on a wrong layout or frame (values are the core's to check)."""
+    _check_layout(frame, names, position, COMMAND, "command")
+    p = np.asarray(position, dtype=float)
+    return p[:6], p[6:]
+
+
+def decode_contact_state(decoder: JointStateDecoder, data: bytes) -> tuple[int, pin.SE3, np.ndarray]:
+    try:
+        ns, frame, names, position, _, _ = decoder.decode(data)
+    except CdrError as exc:
+        raise ValueError(f"not a sensor_msgs/JointState: {exc}") from None
+    return (ns, *parse_contact_state(frame, names, position))
+
+
+def decode_command(decoder: JointStateDecoder, data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
+    try:
+        ns, frame, names, position, _, _ = decoder.decode(data)
+    except CdrError as exc:
+        raise ValueError(f"not a sensor_msgs/JointState: {exc}") from None
+    return (ns, *parse_command(frame, names, position))
+
+
+def _check_layout(frame: str, names, position, expected: tuple[str, ...], what: str) -> None:
+    if frame != WORLD_FRAME:
+        raise ValueError(f"{what} in frame {frame!r}, expected {WORLD_FRAME!r}")
+    if len(position) != len(expected) or tuple(names) != expected:
+        raise ValueError(f"{what}: expected positions named {', '.join(expected)}; got {len(position)} values")
+
+
+def contact_state_fill(msg, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
+    """A typed contact state (tools, tests)."""
+    set_stamp(msg.header.stamp, ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.name = list(CONTACT_STATE)
+    msg.position = contact_state_values(X, twist)
 
 
 def msg_to_contact_state(msg) -> tuple[int, pin.SE3, np.ndarray]:
-    """(stamp, pose, twist) of a contact state; ValueError on a wrong layout, frame,
-    quaternion or a non-finite value."""
-    _check_layout(msg, CONTACT_STATE, "contact state")
-    p = np.asarray(msg.position, dtype=float)
-    if not np.all(np.isfinite(p)):
-        raise ValueError("non-finite pose or twist")
-    return stamp_ns(msg.header.stamp), pose_from_wire(p[:3], p[3:7]), p[7:]
+    return (stamp_ns(msg.header.stamp), *parse_contact_state(msg.header.frame_id, msg.name, msg.position))
 
 
 def command_fill(msg, ns: int, psi: np.ndarray, f_s: np.ndarray) -> None:
-    """psi_i (the grasp frame's desired classical acceleration) and F_s,i (the wrench
-    to apply to the object), world axes at the grasp origin, stamped with the arm's
-    contact state they were computed from."""
+    """A typed command (tools, tests)."""
     set_stamp(msg.header.stamp, ns)
-    if not msg.name:
-        msg.header.frame_id = WORLD_FRAME
-        msg.name = list(COMMAND)
+    msg.header.frame_id = WORLD_FRAME
+    msg.name = list(COMMAND)
     msg.position = [*np.asarray(psi, dtype=float).tolist(), *np.asarray(f_s, dtype=float).tolist()]
 
 
 def msg_to_command(msg) -> tuple[int, np.ndarray, np.ndarray]:
-    """(stamp, psi, f_s); ValueError on a wrong layout or frame (values are the core's to check)."""
-    _check_layout(msg, COMMAND, "command")
-    p = np.asarray(msg.position, dtype=float)
-    return stamp_ns(msg.header.stamp), p[:6], p[6:]
-
-
-def _check_layout(msg, names: tuple[str, ...], what: str) -> None:
-    if msg.header.frame_id != WORLD_FRAME:
-        raise ValueError(f"{what} in frame {msg.header.frame_id!r}, expected {WORLD_FRAME!r}")
-    if len(msg.position) != len(names) or tuple(msg.name) != names:
-        raise ValueError(f"{what}: expected positions named {', '.join(names)}; got {len(msg.position)} values")
+    return (stamp_ns(msg.header.stamp), *parse_command(msg.header.frame_id, msg.name, msg.position))

@@ -9,6 +9,7 @@ replaces this node by remapping alone. Evaluation-only truth topics and the
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 
@@ -25,6 +26,7 @@ from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
 from coord_common.stamps import StepClock
+from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
 from coord_ros.params import declare_scenario, declare_settle, declare_timing, declare_validated, positive
 from coord_ros.peers import PeerGate
 from coord_ros.rejections import Rejections, Throttle
@@ -37,6 +39,7 @@ from coord_ros.ros_io import (
     topic,
     vec6_to_msg,
 )
+from coord_sim_bridge.driver import DriverStandIn
 from coord_sim_bridge.sim import PyBulletCell
 
 
@@ -47,6 +50,13 @@ class SimBridgeNode(Node):
         self.timing = declare_timing(self)
         self.command_timeout = declare_validated(
             self, "command_timeout_s", 0.5, "lockstep: wall time to wait for every arm's command", positive
+        )
+        watchdog = declare_validated(
+            self,
+            "watchdog_steps",
+            20,
+            "an arm whose newest command answers a state older than this many steps is held (brake-like)",
+            lambda v: None if isinstance(v, int) and v >= 1 else "must be an integer >= 1",
         )
         self.publish_truth = declare_validated(self, "publish_truth", True, "publish evaluation-only truth topics")
         self.wait_for = [
@@ -60,6 +70,9 @@ class SimBridgeNode(Node):
             self, "attach_at_start", True, "grasp the object at start where the scenario says (arms.<a>.grasped)"
         )
         self.gate = PeerGate(declare_settle(self, 0.3))
+        self.summary_file = declare_validated(
+            self, "summary_file", "", "if set, the run's counters as JSON when done (diagnostics, command ages)"
+        )
         gui = declare_validated(self, "gui", bool(scn.sim.gui), "PyBullet GUI instead of DIRECT")
         self.names = scn.arm_names
         q0 = {a: initial_joint_positions(scn, a) for a in self.names}
@@ -79,7 +92,8 @@ class SimBridgeNode(Node):
 
         self.js_pub, self.wrench_pub, self.cmd_sub, self.grasp_pub = {}, {}, {}, {}
         self.joint_names = {a: self.cell.arms[a]["names"] for a in self.names}
-        self.last_cmd = {a: np.zeros(len(self.joint_names[a])) for a in self.names}
+        self.driver = DriverStandIn(scn, watchdog)
+        self.published_step = -1  # the newest state published
         self.received: set[str] = set()
         self._js_msgs = {}
         for a in self.names:
@@ -89,14 +103,14 @@ class SimBridgeNode(Node):
                 topic(a, "effort_controller/commands"),
                 lambda msg, a=a: self._on_command(a, msg),
                 CONTROL_QOS,
+                raw=True,  # CDR bytes (coord_ros.cdr): no rclpy message objects per step
             )
             self.wrench_pub[a] = self.create_publisher(WrenchStamped, topic(a, "grasp_wrench_truth"), CONTROL_QOS)
             self.create_service(SetBool, topic(a, "grasp"), lambda req, resp, a=a: self._on_grasp(a, req, resp))
             self.grasp_pub[a] = self.create_publisher(Bool, topic(a, "grasp_state"), LATCHED_QOS)
             self.grasp_pub[a].publish(Bool(data=self.cell.is_attached(a)))
-            m = JointState()
-            m.name = list(self.joint_names[a])
-            self._js_msgs[a] = m
+            n = len(self.joint_names[a])
+            self._js_msgs[a] = JointStateEncoder("", self.joint_names[a], n, n, n)
         self.odom_pub = self.create_publisher(Odometry, "object/odom_truth", CONTROL_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
@@ -131,8 +145,9 @@ class SimBridgeNode(Node):
             self._wall0 = now
             self.get_logger().info("all peers present: stepping")
             if self.timing == "realtime":
-                self.create_timer(self.scenario.dt, self._realtime_step)
-            self._publish_state()
+                self.create_timer(self.scenario.dt, self._realtime_tick)
+            else:
+                self._publish_state()
             return
         if self.timing == "lockstep" and not self.done and now - self._t_pub > self.command_timeout:
             missing = sorted(set(self.names) - self.received)
@@ -146,20 +161,27 @@ class SimBridgeNode(Node):
             self._step()
 
     # ------------------------------------------------------------------ io
-    def _on_command(self, arm: str, msg: Float64MultiArray) -> None:
-        tau = np.asarray(msg.data, dtype=float)
+    def _on_command(self, arm: str, data: bytes) -> None:
+        try:
+            tau = decode_float64_array(data)
+        except CdrError as exc:
+            tau = None
+            problem = f"not a std_msgs/Float64MultiArray: {exc}"
         n = len(self.joint_names[arm])
-        problem = None
-        if tau.shape != (n,):
+        if tau is None:
+            pass
+        elif tau.shape != (n,):
             problem = f"{len(tau)} values for {n} joints"
         elif not np.all(np.isfinite(tau)):
             problem = "non-finite values"
+        else:
+            problem = None
         if problem:
             self.rejections.reject(
                 f"{arm}/effort_controller/commands", problem, "the last safe command stays in force"
             )
             return
-        self.last_cmd[arm] = tau
+        self.driver.on_command(arm, tau, self.published_step)
         if self.timing == "lockstep" and self.started and not self.done:
             self.received.add(arm)
             if len(self.received) == len(self.names):
@@ -177,13 +199,11 @@ class SimBridgeNode(Node):
 
     def _publish_state(self) -> None:
         ns = self.clock.stamp(self.k)
+        self.published_step = self.k
         # Joint states first: they start the critical path (arm modules).
         for a in self.names:
             q, v, eff = self.cell.joint_state(a)
-            m = self._js_msgs[a]
-            set_stamp(m.header.stamp, ns)
-            m.position, m.velocity, m.effort = q.tolist(), v.tolist(), eff.tolist()
-            self.js_pub[a].publish(m)
+            self.js_pub[a].publish(self._js_msgs[a].encode(ns, q, v, eff))
         self._t_pub = time.monotonic()
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(ns, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
@@ -196,11 +216,20 @@ class SimBridgeNode(Node):
                 vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
                 self.wrench_pub[a].publish(self._wrench)
 
+    def _actuate(self) -> None:
+        """The torques for the step from state k: each arm's newest command, or a hold."""
+        for a in self.names:
+            q, v, _ = self.cell.joint_state(a)
+            tau, what = self.driver.torque(a, self.k, q, v)
+            if what.startswith("hold: ") and self._throttle(f"hold_{a}"):
+                self.get_logger().error(f"{a}: {what[6:]}")
+            self.cell.apply_torques(a, tau)
+
     def _step(self) -> None:
+        """Lockstep: every arm's command for the published state has come (or timed out)."""
         now = time.monotonic()
         self.cycle_s.append(now - self._t_pub)
-        for a in self.names:
-            self.cell.apply_torques(a, self.last_cmd[a])
+        self._actuate()
         self.cell.step()
         self.k += 1
         self.received.clear()
@@ -208,19 +237,41 @@ class SimBridgeNode(Node):
             self._finish()
             return
         self._publish_state()
+        self._progress()
+
+    def _realtime_tick(self) -> None:
+        """Realtime, as a driver's cycle: the torque for the coming step is whatever has
+        arrived (it answers an earlier state), then the current state goes out."""
+        if self.done:
+            return
+        now = time.monotonic()
+        self.cycle_s.append(now - (self._wall0 + self.k * self.scenario.dt))  # how late this tick is
+        self._actuate()
+        self._publish_state()
+        self.cell.step()
+        self.k += 1
+        if self.k >= self.n_steps:
+            self._finish()
+            return
+        self._progress()
+
+    def _progress(self) -> None:
         if self.k % max(1, self.n_steps // 10) == 0:
             self.get_logger().info(f"t = {self.k * self.scenario.dt:.2f} s")
-
-    def _realtime_step(self) -> None:
-        if not self.done:
-            self._step()
 
     def _finish(self) -> None:
         self._publish_state()  # the final state, for the recorder
         self.done = True
         self.publish_diagnostics()
         self.finished.set_result(True)
-        self.get_logger().info(f"done: {self.k} steps, {self.missed_steps} missed")
+        d = self.diagnostics()
+        if self.summary_file:
+            with open(self.summary_file, "w") as f:
+                json.dump(d, f, indent=2)
+        self.get_logger().info(
+            f"done: {self.k} steps in {d['wall_time_s']:.2f} s ({self.k / max(d['wall_time_s'], 1e-9):.0f} steps/s), "
+            f"{self.missed_steps} missed"
+        )
 
     def diagnostics(self) -> dict:
         cyc = np.asarray(self.cycle_s) if self.cycle_s else np.zeros(1)
@@ -229,6 +280,7 @@ class SimBridgeNode(Node):
             "steps": self.k,
             "missed_steps": self.missed_steps,
             "rejected_commands": self.rejections.total,
+            "command_age_steps": self.driver.summary(),
             **self.cell.actuation_summary(),
             "wall_time_s": wall,
             "done": self.done,

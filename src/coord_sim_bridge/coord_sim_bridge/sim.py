@@ -59,7 +59,9 @@ class PyBulletCell:
         c = self.client
         p.setGravity(*scenario.gravity, physicsClientId=c)
         p.setTimeStep(self.dt, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=scenario.sim.solver_iterations, physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=scenario.sim.solver_iterations, numSubSteps=scenario.sim.substeps, physicsClientId=c
+        )
         self.arms: dict[str, dict] = {}
         for name, spec in scenario.arms.items():
             body, joints, link_of = load_arm_body(spec, c)

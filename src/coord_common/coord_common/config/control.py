@@ -161,18 +161,19 @@ class CoordinatorSpec:
         "the coordinator computes ψ and F_s every n-th step; the arm modules use the newest (multi-rate, memo 3.4)",
         init_default=True,
     )
-    predict_delay: bool = key(
-        Bool(),
-        False,
-        "compute the law at the object state predicted for the step the command is applied at (one step after "
-        "the state it is computed from), from the estimate and the last commanded acceleration",
+    predict_delay_steps: int = key(
+        Integer(minimum=0),
+        0,
+        "compute the law at the object state predicted this many steps ahead (the last commanded acceleration "
+        "acting meanwhile), and at that time: the steps between a state and the command's taking effect, 1 in "
+        "lockstep (docs/timing.md), 2 behind a driver in realtime; 0: no prediction",
         init_default=True,
     )
     sample_mid_step: bool = key(
         Bool(),
         False,
-        "sample x_d(t) half a step after the step the command is applied at: where the torque, held over the "
-        "step, acts on average",
+        "sample x_d(t) half a period after the command takes effect: where the torque, held over the period, "
+        "acts on average",
         init_default=True,
     )
     sync_tolerance_steps: float = key(

@@ -14,6 +14,14 @@ from coord_common.config.schema import Key, Section, key
 class SimSpec:
     solver_iterations: int = key(Integer(minimum=1), 50, "PyBullet constraint solver iterations")
     gui: bool = key(Bool(), False, "PyBullet GUI")
+    substeps: int = key(
+        Integer(minimum=1),
+        1,
+        "physics substeps per control step, the torque held over all of them: PyBullet's semi-implicit Euler "
+        "advances positions with the step's end velocity, an error a real arm does not have; more substeps "
+        "integrate closer to the continuous plant (each costs about 40 µs with two arms)",
+        init_default=True,
+    )
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The real-time benchmark (not part of the test suite): bootstraps, then measures the
+# message floor, the graph in lockstep and realtime, CPU per node, scaling to 3 and 4
+# arms and the multi-rate coordinator. Writes out/bench/bench.json and prints a table.
+#   scripts/bench.sh [--duration S] [--only floor,lockstep,realtime,scaling,multirate]
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
+coord_bootstrap
+cd "$COORD_ROOT"
+exec python -m coord_bringup.bench "$@"

@@ -1,0 +1,198 @@
+"""The real-time benchmark (scripts/bench.sh): writes out/bench/bench.json and
+prints a table. Not part of the test suite: it measures this machine.
+
+1. The floor: the graph's processes and control topics with the control maths and
+   the physics replaced by nothing (coord_bringup.bench_floor), lockstep steps/s.
+2. The graph in lockstep: the core loop alone (no recorder) and the full demo with
+   its report: steps/s, and the ratio to the floor of the same run.
+3. The graph in realtime at dt = 2 ms and 1 ms: achieved step rate, the age of the
+   command applied (steps between the state it answers and the step it acts on:
+   p50, p99, max, the fraction more than one step old), tracking RMS against lockstep.
+4. CPU per step of each node, from its process CPU time.
+5. Scaling: 2, 3 and 4 arms (two_arm_transport, three_arm_ring, four_arm_ring).
+6. Multi-rate: coordinator.period_steps 1, 2, 4 at dt = 1 ms in realtime.
+
+    python -m coord_bringup.bench [--duration 4.0] [--out out/bench] [--only floor,lockstep,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+
+SCALING = {2: "two_arm_transport", 3: "three_arm_ring", 4: "four_arm_ring"}
+ARMS = {2: ["left", "right"], 3: ["left", "right", "front"], 4: ["left", "right", "front", "back"]}
+PARTS = ("floor", "lockstep", "realtime", "scaling", "multirate")
+
+
+def repo_root() -> str:
+    return os.environ.get("COORD_ROOT") or os.getcwd()
+
+
+def _wait4(p: subprocess.Popen, timeout_s: float) -> float:
+    """Wait for a child; returns its CPU seconds (user + system)."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        pid, status, ru = os.wait4(p.pid, os.WNOHANG)
+        if pid:
+            p.returncode = os.waitstatus_to_exitcode(status)
+            return ru.ru_utime + ru.ru_stime
+        time.sleep(0.05)
+    p.kill()
+    raise TimeoutError(f"{p.args} did not finish within {timeout_s} s")
+
+
+def floor(n_arms: int, steps: int) -> dict:
+    """Item 1: the bare message loop."""
+    arms = ARMS[n_arms]
+    py = [sys.executable, "-m", "coord_bringup.bench_floor", "--arms", ",".join(arms), "--steps", str(steps)]
+    procs = {"coordinator": subprocess.Popen([*py, "--role", "coordinator"], stdout=subprocess.PIPE, text=True)}
+    for a in arms:
+        procs[f"arm_{a}"] = subprocess.Popen([*py, "--role", "arm", "--arm", a], stdout=subprocess.PIPE, text=True)
+    procs["bridge"] = subprocess.Popen([*py, "--role", "bridge"], stdout=subprocess.PIPE, text=True)
+    cpu = {name: _wait4(p, 600) for name, p in procs.items()}
+    out = json.loads(procs["bridge"].stdout.read().strip().splitlines()[-1])
+    return {
+        "arms": n_arms,
+        "steps": steps,
+        "steps_per_s": out["steps_per_s"],
+        "cpu_us_per_step": {k: 1e6 * v / steps for k, v in cpu.items()},
+    }
+
+
+def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: str) -> dict:
+    """Items 2-4: one run of the multi-process graph through scripts/launch_graph.sh."""
+    stats = os.path.join(out_dir, "stats")
+    os.makedirs(stats, exist_ok=True)
+    cmd = ["bash", os.path.join(repo_root(), "scripts", "launch_graph.sh"), scenario, "--out", out_dir]
+    cmd += ["--timing", timing] + [x for s in sets for x in ("--set", s)] + ([] if record else ["--no-record"])
+    env = {**os.environ, "COORD_STATS_DIR": stats}
+    t0 = time.monotonic()
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
+    if res.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr[-2000:]}")
+    with open(os.path.join(out_dir, "logs", "sim_bridge.json")) as f:
+        sim = json.load(f)
+    steps = sim["steps"]
+    cpu = {}
+    for f in os.listdir(stats):
+        with open(os.path.join(stats, f)) as fh:
+            s = json.load(fh)
+        cpu[s["node"]] = 1e6 * s["cpu_s"] / max(steps, 1)
+    r = {
+        "scenario": os.path.basename(scenario),
+        "timing": timing,
+        "record": record,
+        "sets": sets,
+        "steps": steps,
+        "wall_time_s": sim["wall_time_s"],
+        "steps_per_s": steps / sim["wall_time_s"],
+        "launch_wall_s": time.monotonic() - t0,
+        "missed_steps": sim["missed_steps"],
+        "command_age_steps": sim.get("command_age_steps"),
+        "cpu_us_per_step": cpu,
+    }
+    report = os.path.join(out_dir, "report.json")
+    if record and os.path.exists(report):
+        with open(report) as f:
+            rep = json.load(f)
+        r.update(
+            rms_position_error_m=rep["rms_position_error_m"],
+            max_position_error_m=rep["max_position_error_m"],
+            rms_orientation_error_rad=rep["rms_orientation_error_rad"],
+            torque_saturation_fraction=rep["torque_saturation_fraction"],
+            real_time_factor=rep["real_time_factor"],
+        )
+    return r
+
+
+def _ages(r: dict) -> tuple:
+    a = r.get("command_age_steps") or {}
+    if not a:
+        return (None, None, None, None)
+    worst = max(a.values(), key=lambda x: x["older_than_one_step_fraction"] or 0.0)
+    return worst["age_p50"], worst["age_p99"], worst["age_max"], worst["older_than_one_step_fraction"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=4.0, help="simulated seconds per graph run")
+    ap.add_argument("--floor-steps", type=int, default=3000)
+    ap.add_argument("--out", default=os.path.join("out", "bench"))
+    ap.add_argument("--only", default=",".join(PARTS), help=f"comma-separated subset of {', '.join(PARTS)}")
+    args = ap.parse_args(argv)
+    parts = set(args.only.split(","))
+    if parts - set(PARTS):
+        print(f"error: --only takes {', '.join(PARTS)}", file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    scn_dir = os.path.join(repo_root(), "config", "scenarios")
+    dur = f"duration={args.duration}"
+    result: dict = {
+        "machine": {
+            "cpus": os.cpu_count(),
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "load_average_at_start": os.getloadavg(),
+        },
+        "duration_s": args.duration,
+    }
+    rows = []
+
+    def note(section, name, r):
+        result.setdefault(section, {})[name] = r
+        with open(os.path.join(args.out, "bench.json"), "w") as f:
+            json.dump(result, f, indent=2)
+        p50, p99, mx, frac = _ages(r)
+        rows.append((section, name, r.get("steps_per_s"), r.get("rms_position_error_m"), p50, p99, mx, frac))
+        print(f"[bench] {section} {name}: {r.get('steps_per_s', 0):.0f} steps/s", file=sys.stderr, flush=True)
+
+    tmp = tempfile.mkdtemp(prefix="bench-", dir=args.out)
+    ks = (2, 3, 4) if "scaling" in parts else (2,)
+    if "floor" in parts or "lockstep" in parts:
+        for k in ks:
+            note("floor", f"{k}_arms", floor(k, args.floor_steps))
+    if "lockstep" in parts:
+        for k in ks:
+            scn = os.path.join(scn_dir, f"{SCALING[k]}.yaml")
+            core = graph(scn, [dur], "lockstep", False, os.path.join(tmp, f"lock_core_{k}"))
+            core["ratio_to_floor"] = core["steps_per_s"] / result["floor"][f"{k}_arms"]["steps_per_s"]
+            note("lockstep_core", f"{k}_arms", core)
+            full = graph(scn, [dur], "lockstep", True, os.path.join(tmp, f"lock_full_{k}"))
+            full["ratio_to_floor"] = full["steps_per_s"] / result["floor"][f"{k}_arms"]["steps_per_s"]
+            note("lockstep_full", f"{k}_arms", full)
+    if "realtime" in parts:
+        for k in ks:
+            scn = os.path.join(scn_dir, f"{SCALING[k]}.yaml")
+            for dt in (0.002, 0.001):
+                r = graph(scn, [dur, f"dt={dt}"], "realtime", True, os.path.join(tmp, f"rt_{k}_{dt}"))
+                lock = result.get("lockstep_full", {}).get(f"{k}_arms")
+                if lock and "rms_position_error_m" in r and dt == 0.001:
+                    r["rms_ratio_to_lockstep"] = r["rms_position_error_m"] / lock["rms_position_error_m"]
+                note("realtime", f"{k}_arms_dt_{dt * 1e3:g}ms", r)
+    if "multirate" in parts:
+        scn = os.path.join(scn_dir, f"{SCALING[2]}.yaml")
+        for n in (1, 2, 4):
+            r = graph(scn, [dur, f"coordinator.period_steps={n}"], "realtime", True, os.path.join(tmp, f"mr_{n}"))
+            note("multirate_dt_1ms", f"period_{n}", r)
+    print(f"\nbench ({os.cpu_count()} cores; {args.duration:g} s simulated per graph run)")
+    head = ("section", "run", "steps/s", "RMS mm", "age p50", "p99", "max", ">1 step")
+    print("{:18s} {:22s} {:>8s} {:>8s} {:>8s} {:>5s} {:>5s} {:>8s}".format(*head))
+    for sec, name, sps, rms, p50, p99, mx, frac in rows:
+        f = lambda x, fmt: (fmt % x) if x is not None else "-"  # noqa: E731
+        print(
+            f"{sec:18s} {name:22s} {f(sps, '%8.0f'):>8s} {f(rms * 1e3 if rms is not None else None, '%8.4f'):>8s} "
+            f"{f(p50, '%8.0f'):>8s} {f(p99, '%5.0f'):>5s} {f(mx, '%5d'):>5s} {f(frac, '%8.4f'):>8s}"
+        )
+    print(f"\nwritten: {os.path.join(args.out, 'bench.json')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""What the bridge does as a driver would, between the effort commands it receives
+and the torques it applies (ROS-free).
+
+Per arm it keeps the newest valid command and the step of the state that command
+most likely answers (the newest state published before it arrived: a command cannot
+answer a state not yet sent). At each step it applies that command, or, when there
+is none yet or it is older than the watchdog bound, a safe hold (joint-space PD with
+gravity compensation about where the hold began, as a brake would), counted and
+reported once. The age of the command applied (steps between the state it answers
+and the step it acts on) is counted per arm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from coord_common.arm_law import hold_torque
+from coord_common.arm_model import ArmModel
+from coord_common.config import Scenario
+
+HOLD_KP, HOLD_KV = 100.0, 20.0  # 1/s^2, 1/s: the hold's joint-space gains (times M)
+
+
+@dataclass
+class ArmDriver:
+    model: ArmModel
+    watchdog_steps: int
+    command: np.ndarray | None = None
+    answers_step: int = -1  # the step of the state the newest command answers
+    hold_q: np.ndarray | None = None
+    holding: bool = False
+    ages: dict[int, int] = field(default_factory=dict)  # age in steps -> count
+    held_steps: int = 0
+    watchdog_trips: int = 0  # times the hold began after commands had come
+
+
+class DriverStandIn:
+    def __init__(self, scenario: Scenario, watchdog_steps: int):
+        if watchdog_steps < 1:
+            raise ValueError("watchdog_steps must be >= 1")
+        self.arms = {
+            a: ArmDriver(ArmModel(scenario.arms[a], scenario.gravity), watchdog_steps) for a in scenario.arm_names
+        }
+
+    def on_command(self, arm: str, tau: np.ndarray, newest_published_step: int) -> None:
+        """A valid command (the node checks shape and finiteness)."""
+        d = self.arms[arm]
+        d.command = tau
+        d.answers_step = newest_published_step
+
+    def torque(self, arm: str, step: int, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, str]:
+        """The torque for the step that begins at state `step`, and what it is:
+        'command', or 'hold' (with why, the first time)."""
+        d = self.arms[arm]
+        age = step - d.answers_step
+        if d.command is not None and age <= d.watchdog_steps:
+            d.holding = False
+            d.ages[age] = d.ages.get(age, 0) + 1
+            return d.command, "command"
+        why = ""
+        if not d.holding:
+            d.holding = True
+            d.hold_q = q.copy()
+            if d.command is not None:
+                d.watchdog_trips += 1
+                why = f"no command for {age} steps (watchdog {d.watchdog_steps}): holding"
+        d.held_steps += 1
+        d.model.update(q, v)
+        return hold_torque(d.model, d.hold_q, HOLD_KP, HOLD_KV), "hold" + (f": {why}" if why else "")
+
+    def summary(self) -> dict:
+        """Per arm: command ages (p50, p99, max, fraction older than one step), holds."""
+        out = {}
+        for a, d in self.arms.items():
+            ages = np.repeat(np.array(list(d.ages), dtype=float), list(d.ages.values())) if d.ages else np.zeros(0)
+            out[a] = {
+                "steps_commanded": int(ages.size),
+                "age_p50": float(np.percentile(ages, 50)) if ages.size else None,
+                "age_p99": float(np.percentile(ages, 99)) if ages.size else None,
+                "age_max": int(ages.max()) if ages.size else None,
+                "older_than_one_step_fraction": float(np.mean(ages > 1)) if ages.size else None,
+                "held_steps": d.held_steps,
+                "watchdog_trips": d.watchdog_trips,
+            }
+        return out

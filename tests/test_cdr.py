@@ -1,0 +1,119 @@
+"""The hand-written CDR codec of the control path's messages gives exactly rclpy's
+bytes, and decodes rclpy's bytes exactly (property tests over random messages)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from coord_ros.cdr import (
+    CdrError,
+    JointStateDecoder,
+    JointStateEncoder,
+    decode_float64_array,
+    decode_joint_state,
+    encode_float64_array,
+    encode_joint_state,
+)
+
+text = st.text(alphabet=st.characters(min_codepoint=1, max_codepoint=0x2FF), max_size=12)  # C strings: no NUL
+names = st.lists(text, max_size=9)
+floats = st.floats(allow_nan=False, width=64)
+stamps = st.integers(min_value=0, max_value=2**31 * 1_000_000_000 - 1)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    stamp=stamps,
+    frame=text,
+    nm=names,
+    pos=st.lists(floats, max_size=9),
+    vel=st.lists(floats, max_size=9),
+    eff=st.lists(floats, max_size=9),
+)
+def test_joint_state_both_ways(stamp, frame, nm, pos, vel, eff):
+    m = JointState()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+    m.header.frame_id = frame
+    m.name, m.position, m.velocity, m.effort = nm, pos, vel, eff
+    ref = serialize_message(m)
+    ours = encode_joint_state(stamp, frame, nm, pos, vel, eff)
+    assert len(ours) % 4 == 0
+    s, f, n, p, v, e = decode_joint_state(ref)
+    assert (s, f, n) == (stamp, frame, nm)
+    for a, b in ((p, pos), (v, vel), (e, eff)):
+        np.testing.assert_array_equal(a, np.asarray(b, dtype=float))
+    back = deserialize_message(ours, JointState)
+    assert (back.header.stamp.sec, back.header.stamp.nanosec) == divmod(stamp, 1_000_000_000)
+    assert back.header.frame_id == frame and list(back.name) == nm
+    for a, b in ((back.position, pos), (back.velocity, vel), (back.effort, eff)):
+        assert list(a) == list(b)
+
+
+@settings(max_examples=200, deadline=None)
+@given(data=st.lists(floats, max_size=12), labels=st.lists(text, max_size=3), offset=st.integers(0, 9))
+def test_float64_array_both_ways(data, labels, offset):
+    assert list(deserialize_message(encode_float64_array(data), Float64MultiArray).data) == list(data)
+    m = Float64MultiArray(data=data)
+    m.layout.dim = [MultiArrayDimension(label=s, size=i, stride=2 * i) for i, s in enumerate(labels)]
+    m.layout.data_offset = offset
+    np.testing.assert_array_equal(decode_float64_array(serialize_message(m)), np.asarray(data, dtype=float))
+
+
+@pytest.mark.parametrize(
+    "bad", [b"", b"\x00\x01\x00\x00", b"\x01\x00\x00\x00" + bytes(40), b"\x00\x01\x00\x00\xff\xff"]
+)
+def test_bad_bytes_raise_a_cdr_error(bad):
+    with pytest.raises(CdrError):
+        decode_joint_state(bad)
+    with pytest.raises(CdrError):
+        decode_float64_array(bad if bad else b"")
+
+
+def test_a_truncated_message_is_refused():
+    good = encode_joint_state(5, "world", ["a", "b"], [1.0, 2.0], [3.0, 4.0], [])
+    for cut in (6, 20, len(good) - 3):
+        with pytest.raises(CdrError):
+            decode_joint_state(good[:cut])
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    stamps_=st.lists(stamps, min_size=1, max_size=4),
+    frame=text,
+    nm=names,
+    n=st.tuples(st.integers(0, 8), st.integers(0, 8), st.integers(0, 8)),
+    seed=st.integers(0, 2**31),
+)
+def test_the_fixed_layout_encoder_and_the_caching_decoder_agree_with_rclpy(stamps_, frame, nm, n, seed):
+    rng = np.random.default_rng(seed)
+    enc = JointStateEncoder(frame, nm, *n)
+    dec = JointStateDecoder()
+    for stamp in stamps_:
+        p, v, e = (rng.normal(size=k) for k in n)
+        ours = enc.encode(stamp, p, v, e)
+        back = deserialize_message(ours, JointState)
+        assert list(back.position) == list(p) and list(back.velocity) == list(v) and list(back.effort) == list(e)
+        assert list(back.name) == nm and back.header.frame_id == frame
+        m = back
+        for data in (ours, serialize_message(m)):  # our bytes, and rclpy's (other padding)
+            s, f, nn, p2, v2, e2 = dec.decode(data)
+            assert (s, f, nn) == (stamp, frame, nm)
+            for a, b in ((p2, p), (v2, v), (e2, e)):
+                np.testing.assert_array_equal(a, b)
+
+
+def test_the_caching_decoder_notices_a_new_layout():
+    dec = JointStateDecoder()
+    a = encode_joint_state(1, "world", ["x"], [1.0, 2.0], [], [])
+    b = encode_joint_state(2, "world", ["x"], [], [1.0, 2.0], [])  # same size, other arrays
+    assert dec.decode(a)[3].tolist() == [1.0, 2.0]
+    out = dec.decode(b)
+    assert out[3].tolist() == [] and out[4].tolist() == [1.0, 2.0]
+    c = encode_joint_state(3, "world", ["y"], [5.0, 6.0], [], [])
+    assert dec.decode(c)[2] == ["y"]
