@@ -39,6 +39,8 @@ ROSDEP = {
     "pybullet_data": "python3-pybullet",
     "matplotlib": "python3-matplotlib",
     "quadprog": "python3-quadprog",
+    "rosbags": "python3-rosbags",
+    "ament_index_python": "ament_index_python",
 }
 
 
