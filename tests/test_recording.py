@@ -13,7 +13,7 @@ import pytest
 import yaml
 from geometry_msgs.msg import TransformStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -256,7 +256,7 @@ def test_bad_parts_and_existing_bags_are_refused_clearly(tmp_path):
 
 def test_tf_cdr_is_what_rosbags_serializes(tmp_path):
     """The hand-written TFMessage CDR is byte for byte what rosbags writes, and
-    rosbags writes geometry_msgs the way rclpy (rmw_fastrtps) does."""
+    rclpy (rmw_fastrtps) reads rosbags' geometry_msgs as written."""
     ts = typestore()
     T = ts.types
     transforms = link_transforms(1_500_000_001, poses(17), prefix="right/") + [
@@ -279,18 +279,19 @@ def test_tf_cdr_is_what_rosbags_serializes(tmp_path):
     one.header.stamp.sec, one.header.stamp.nanosec, one.header.frame_id = 1, 500_000_001, "world"
     one.child_frame_id = "object"
     one.transform.translation.x, one.transform.rotation.w = 0.1, 1.0
-    assert serialize_message(one) == bytes(
-        ts.serialize_cdr(
-            msg.transforms[0].__class__(
-                T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](1, 500_000_001), "world"),
-                "object",
-                T["geometry_msgs/msg/Transform"](
-                    T["geometry_msgs/msg/Vector3"](0.1, 0.0, 0.0), T["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0)
-                ),
+    theirs = ts.serialize_cdr(
+        T["geometry_msgs/msg/TransformStamped"](
+            T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](1, 500_000_001), "world"),
+            "object",
+            T["geometry_msgs/msg/Transform"](
+                T["geometry_msgs/msg/Vector3"](0.1, 0.0, 0.0), T["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0)
             ),
-            "geometry_msgs/msg/TransformStamped",
-        )
+        ),
+        "geometry_msgs/msg/TransformStamped",
     )
+    # Field by field: rmw_fastrtps leaves its alignment padding uninitialized, so bytes differ there.
+    assert deserialize_message(bytes(theirs), TransformStamped) == one
+    assert len(serialize_message(one)) == len(theirs)
 
 
 def test_link_transforms_from_poses():
