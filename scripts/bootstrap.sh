@@ -41,9 +41,9 @@ coord_bootstrap() {
   export VIRTUAL_ENV="$COORD_VENV"
   export PATH="$COORD_VENV/bin:$PATH"
 
-  # Rebuild when any file under src/ or colcon.meta changes.
+  # Rebuild when any file under src/, config/ (installed by coord_bringup) or colcon.meta changes.
   local src_hash
-  src_hash="$(cd "$COORD_ROOT" && find src colcon.meta -type f ! -name '*.pyc' -print0 \
+  src_hash="$(cd "$COORD_ROOT" && find src config colcon.meta -type f ! -name '*.pyc' -print0 \
     | sort -z | xargs -0 sha256sum | sha256sum | cut -d' ' -f1)"
   if [ "$(cat "$_stamp_dir/build" 2>/dev/null)" != "$src_hash" ] || [ ! -d "$COORD_ROOT/install" ]; then
     _log "building the workspace with colcon"

@@ -2,16 +2,18 @@
 # The main job: bootstrap, then run a scenario on the multi-process ROS 2 graph
 # (lockstep, PyBullet standing in for the hardware) and summarize its report.
 #   scripts/demo.sh [SCENARIO] [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--direct]
-# SCENARIO defaults to two_arm_transport (config/scenarios/<name>.yaml or a path);
+# SCENARIO defaults to two_arm_transport (a file, or an installed scenario's name);
 # --out defaults to out/<scenario name>/; --direct runs the same laws without middleware.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+scenario="two_arm_transport"
+if [ $# -gt 0 ] && [[ "$1" != --* ]]; then scenario="$1"; shift; fi
+# A file given relative to the caller's folder stays that file after the cd below;
+# anything else is a name, resolved through the ament index (the installed config/).
+[ -e "$scenario" ] && scenario="$(realpath -- "$scenario")"
 source "$here/bootstrap.sh"
 coord_bootstrap
 cd "$COORD_ROOT"
-scenario="two_arm_transport"
-if [ $# -gt 0 ] && [[ "$1" != --* ]]; then scenario="$1"; shift; fi
-[ -f "$scenario" ] || scenario="config/scenarios/${scenario%.yaml}.yaml"
 out="" direct=0 args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -20,10 +22,16 @@ while [ $# -gt 0 ]; do
     *) args+=("$1"); shift ;;
   esac
 done
-if [ -z "$out" ]; then  # the scenario's name: validated, or a one-line error and exit 2
-  name="$(python -m coord_bringup.graph name "$scenario" "${args[@]}")" || exit 2
-  out="out/$name"
-fi
+# The scenario's file and name, validated once: or a one-line error and exit 2.
+resolved="$(python -m coord_bringup.graph resolve "$scenario" "${args[@]}")" || exit 2
+name=""
+while IFS='=' read -r key value; do
+  case "$key" in
+    scenario) scenario="$value" ;;
+    name) name="$value" ;;
+  esac
+done <<<"$resolved"
+[ -n "$out" ] || out="out/$name"
 if [ "$direct" = 1 ]; then
   python -m coord_bringup.direct_run "$scenario" --out "$out" "${args[@]}" >/dev/null
 else

@@ -5,13 +5,14 @@
 # (install/lib/<pkg>/<exe>). With the recorder (default) it returns when the
 # report is written; without, when the bridge finishes. Node logs: DIR/logs/.
 set -euo pipefail
+scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
+shift
+# A file relative to the caller's folder stays that file after the cd below; anything
+# else is an installed scenario's name, resolved through the ament index by `graph plan`.
+[ -e "$scenario" ] && scenario="$(realpath -- "$scenario")"
 source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
 coord_bootstrap
 cd "$COORD_ROOT"
-
-scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
-shift
-[ -f "$scenario" ] || scenario="config/scenarios/${scenario%.yaml}.yaml"
 out="" timing="lockstep" record=1 sets=()
 while [ $# -gt 0 ]; do
   case "$1" in

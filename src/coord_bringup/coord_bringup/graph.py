@@ -5,6 +5,10 @@ results as the multi-process graph).
 
     python -m coord_bringup.graph params SCENARIO --out DIR [--set k=v ...]  # writes DIR/params.yaml
     python -m coord_bringup.graph run SCENARIO --out DIR [--set k=v ...]     # in-process run
+    python -m coord_bringup.graph resolve SCENARIO                           # scenario=FILE, name=NAME
+
+SCENARIO is a file, or the name of an installed scenario (share/coord_bringup/config/
+scenarios/NAME.yaml, found through the ament index), e.g. two_arm_transport.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from collections.abc import Callable
 import yaml
 
 from coord_common.config import ConfigError
-from coord_common.scenario_checks import load_checked_scenario
+from coord_ros.config_files import load_resolved_scenario, resolve_scenario
 
 
 def node_parameters(
@@ -30,7 +34,8 @@ def node_parameters(
     publish_truth: bool = True,
 ) -> dict:
     """Parameters of every node, keyed as in a ROS 2 params file."""
-    scn = load_checked_scenario(scenario_file, overrides)  # validate before anything starts
+    scenario_file = resolve_scenario(scenario_file)
+    scn = load_resolved_scenario(scenario_file, overrides)  # validate before anything starts
     common = {"scenario_file": os.path.abspath(scenario_file), "overrides": list(overrides) or [""]}
     params = {
         "/sim_bridge": {
@@ -125,7 +130,7 @@ def run_in_process(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("action", choices=("plan", "params", "run", "arms", "has_schedule", "name"))
+    ap.add_argument("action", choices=("plan", "params", "run", "arms", "has_schedule", "name", "resolve"))
     ap.add_argument("scenario")
     ap.add_argument("--out", required=False, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -137,10 +142,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     try:
-        scn = load_checked_scenario(args.scenario, args.overrides)
+        args.scenario = resolve_scenario(args.scenario)
+        scn = load_resolved_scenario(args.scenario, args.overrides)
     except ConfigError as exc:
         print(f"error: {exc.in_file(args.scenario).one_line()}", file=sys.stderr)
         return 2
+    if args.action == "resolve":  # for the scripts: the file, and the name
+        print(f"scenario={args.scenario}\nname={scn.name}")
+        return 0
     out = args.out or os.path.join("out", scn.name)
     if args.action == "plan":  # everything the launch script needs, from one validation
         path = os.path.join(out, "params.yaml")

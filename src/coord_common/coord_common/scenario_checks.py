@@ -148,8 +148,10 @@ def _check(scenario: Scenario) -> None:
                 )
 
 
-def load_checked_scenario(path: str, overrides: list[str] | None = None) -> Scenario:
+def load_checked_scenario(
+    path: str, overrides: list[str] | None = None, default_robots_file: str | None = None
+) -> Scenario:
     """`load_scenario`, then `check_feasible`."""
-    scenario = load_scenario(path, overrides)
+    scenario = load_scenario(path, overrides, default_robots_file)
     check_feasible(scenario)
     return scenario

@@ -10,7 +10,7 @@ from typing import Any
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
 from coord_common.config import ConfigError, Scenario
-from coord_common.scenario_checks import load_checked_scenario
+from coord_ros.config_files import load_resolved_scenario
 
 
 def declare_scenario(node) -> Scenario:
@@ -36,7 +36,7 @@ def declare_scenario(node) -> Scenario:
         node.get_logger().fatal("parameter scenario_file: missing (give --ros-args --params-file FILE)")
         raise SystemExit(2)
     try:
-        return load_checked_scenario(path, overrides)
+        return load_resolved_scenario(path, overrides)
     except ConfigError as exc:
         node.get_logger().fatal(f"bad scenario: {exc.in_file(path).one_line()}")
         raise SystemExit(2) from exc

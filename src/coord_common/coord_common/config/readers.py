@@ -23,6 +23,9 @@ class Context:
     """What a reader may depend on beyond its own value."""
 
     base_dir: str = "."  # relative paths start here (the file's folder)
+    # The registry a scenario without `robots_file` and without ../robots/robots.yaml
+    # uses: the caller's (the installed one, found through the ament index by coord_ros).
+    default_robots_file: str | None = None
     scenario: Mapping[str, Any] = field(default_factory=dict)  # top-level values read so far
     section: Mapping[str, Any] = field(default_factory=dict)  # the enclosing mapping's values read so far
     given: frozenset[str] = frozenset()  # the keys that mapping gives (not defaulted)

@@ -64,6 +64,18 @@ def load_robots(path: str) -> dict[str, RobotSpec]:
         raise
 
 
+DEFAULT_REGISTRY = "../robots/robots.yaml"  # relative to the scenario, as in config/
+
+
+def default_registry(values: Any, ctx: Context) -> dict[str, RobotSpec]:
+    """`robots_file` not given: ../robots/robots.yaml next to the scenario when it
+    exists (a scenario in config/scenarios/), else the caller's default registry."""
+    local = resolve_path(DEFAULT_REGISTRY, ctx.base_dir)
+    if os.path.isfile(local) or ctx.default_robots_file is None:
+        return RegistryFile().read(DEFAULT_REGISTRY, "robots_file", ctx)
+    return load_robots(ctx.default_robots_file)
+
+
 class RegistryFile(Reader):
     """The scenario's `robots_file`: read as the registry it names."""
 

@@ -15,8 +15,8 @@ from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
 from coord_common.config.objects import OBJECT, ObjectSpec
 from coord_common.config.overrides import apply_overrides
 from coord_common.config.readers import Context, Number, String, Vector
-from coord_common.config.robots import RegistryFile
-from coord_common.config.schema import Key, Section
+from coord_common.config.robots import DEFAULT_REGISTRY, RegistryFile, default_registry
+from coord_common.config.schema import Computed, Key, Section
 from coord_common.config.waypoints import TRAJECTORY, WaypointSpec
 from coord_common.config.yaml_io import read_mapping_file
 
@@ -79,7 +79,12 @@ ROOT = Section(
             check=_steps,
         ),
         "gravity": Key(Vector(3, "m/s²"), [0.0, 0.0, -9.81], "world gravity"),
-        "robots_file": Key(RegistryFile(), "../robots/robots.yaml", "the robot registry, relative to the scenario"),
+        "robots_file": Key(
+            RegistryFile(),
+            Computed(default_registry, "the robot registry"),
+            "the robot registry, relative to the scenario",
+            default_doc=f"`{DEFAULT_REGISTRY}` if it exists, else the installed registry",
+        ),
         "object": Key(OBJECT, doc="the carried object"),
         "arms": Key(ARMS, doc="the arms, by name (a ROS name part: letters, digits, _)"),
         "trajectory": Key(TRAJECTORY, doc="the desired object path x_d(t)"),
@@ -94,10 +99,13 @@ ROOT = Section(
 )
 
 
-def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario:
-    """Validate a raw scenario (relative paths start at `base_dir`)."""
+def parse_scenario(
+    raw: dict, base_dir: str, path: str = "<memory>", default_robots_file: str | None = None
+) -> Scenario:
+    """Validate a raw scenario (relative paths start at `base_dir`). Without
+    `robots_file` it uses ../robots/robots.yaml, else `default_robots_file`."""
     try:
-        v = ROOT.read(raw, "", Context(base_dir=base_dir))
+        v = ROOT.read(raw, "", Context(base_dir=base_dir, default_robots_file=default_robots_file))
     except ConfigError as exc:
         exc.in_file(None if path == "<memory>" else path)
         raise
@@ -120,11 +128,14 @@ def parse_scenario(raw: dict, base_dir: str, path: str = "<memory>") -> Scenario
     )
 
 
-def load_scenario(path: str, overrides: list[str] | None = None) -> Scenario:
-    """Read, override and validate a scenario file; every problem is a ConfigError whose `file` is set."""
+def load_scenario(
+    path: str, overrides: list[str] | None = None, default_robots_file: str | None = None
+) -> Scenario:
+    """Read, override and validate a scenario file; every problem is a ConfigError whose `file` is set.
+    `default_robots_file`: the registry when the file gives none and has no ../robots/robots.yaml."""
     try:
         raw = apply_overrides(read_mapping_file(path), overrides or [])
     except ConfigError as exc:
         exc.in_file(os.fspath(path))
         raise
-    return parse_scenario(raw, os.path.dirname(os.path.abspath(path)), path)
+    return parse_scenario(raw, os.path.dirname(os.path.abspath(path)), path, default_robots_file)
