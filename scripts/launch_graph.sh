@@ -2,7 +2,8 @@
 # Start a scenario's node graph, one process per node, and stop it cleanly.
 #   scripts/launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--no-record]
 # Uses `ros2 run` where the ros2 CLI exists, else the same installed executables
-# (install/lib/<pkg>/<exe>). With the recorder (default) it returns when the
+# (install/lib/<pkg>/<exe>); each node in a process group of its own, stopped on
+# exit or Ctrl-C with SIGINT, then SIGTERM, then SIGKILL to the whole group. With the recorder (default) it returns when the
 # report is written; without, when the bridge finishes. Node logs: DIR/logs/.
 set -euo pipefail
 scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
@@ -41,32 +42,50 @@ while IFS='=' read -r key value; do
 done <<<"$plan"
 mkdir -p "$out/logs"
 
+# Each node runs in a session and process group of its own (setsid, which execs in
+# place: the PID is the group's), so a stop reaches everything in it: `ros2 run`'s
+# Python wrapper and the node it runs. The wrapper ignores SIGINT when started in the
+# background and dies alone on SIGTERM/SIGKILL, which orphaned the nodes before.
 pids=()
 run_node() {  # run_node LOGNAME PKG EXE [ros args...]
   local log="$out/logs/$1.log" pkg="$2" exe="$3"; shift 3
   if command -v ros2 >/dev/null 2>&1; then
-    ros2 run "$pkg" "$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
+    setsid ros2 run "$pkg" "$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
   else
-    "$COORD_ROOT/install/lib/$pkg/$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
+    setsid "$COORD_ROOT/install/lib/$pkg/$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
   fi
   pids+=($!)
 }
 
+groups_alive() {
+  local p
+  for p in "${pids[@]}"; do kill -0 -- "-$p" 2>/dev/null && return 0; done
+  return 1
+}
+
+signal_groups() {  # signal_groups SIGNAL SECONDS: signal every node's group, wait for them to end
+  local p
+  for p in "${pids[@]}"; do kill "-$1" -- "-$p" 2>/dev/null || true; done
+  for _ in $(seq "$(( $2 * 10 ))"); do groups_alive || return 0; sleep 0.1; done
+  return 1
+}
+
 progress_pid=""
 stop_all() {
-  local p
+  trap '' INT TERM  # a second Ctrl-C must not cut the clean stop short
   if [ -n "$progress_pid" ]; then pkill -P $$ -f "tail -n \+1 -f $out/logs" 2>/dev/null || true; fi
-  for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
-  for _ in $(seq 50); do
-    local alive=0
-    for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
-    [ "$alive" = 0 ] && return 0
-    sleep 0.1
-  done
-  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  [ "${#pids[@]}" -gt 0 ] || return 0
+  groups_alive || return 0
+  # SIGINT as a terminal's Ctrl-C: rclpy shuts down cleanly; then SIGTERM; then SIGKILL.
+  signal_groups INT 5 && return 0
+  echo "[launch] nodes still running 5 s after SIGINT: SIGTERM" >&2
+  signal_groups TERM 2 && return 0
+  echo "[launch] nodes still running after SIGTERM: SIGKILL" >&2
+  signal_groups KILL 2 || true
 }
 trap stop_all EXIT
-trap 'exit 130' INT TERM
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 [ "$record" = 1 ] && run_node recorder coord_eval recorder
 run_node coordinator coord_coordinator coordinator
