@@ -29,6 +29,7 @@ from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
+    STATE_SUB_QOS,
     WORLD_FRAME,
     msg_to_group,
     msg_to_pose,
@@ -87,8 +88,8 @@ class ArmModuleNode(Node):
         self._publish_mode()
         self.create_service(SetBool, topic(a, "set_cooperative"), self._on_set_cooperative)
         self.create_subscription(PoseStamped, topic(a, "tool_target"), self._on_target, CONTROL_QOS)
-        self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_QOS)
-        self.create_subscription(DiagnosticArray, "/coordinator/group", self._on_group, STATE_QOS)
+        self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
+        self.create_subscription(DiagnosticArray, "/coordinator/group", self._on_group, STATE_SUB_QOS)
         self.create_timer(0.01, self._poll)
 
     # ------------------------------------------------------------------ start and timeouts

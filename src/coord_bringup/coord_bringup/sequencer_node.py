@@ -20,7 +20,7 @@ from coord_common.stamps import seconds
 from coord_ros.params import declare_scenario
 from coord_ros.ros_io import (
     CONTROL_QOS,
-    STATE_QOS,
+    STATE_LOG_QOS,
     WORLD_FRAME,
     pose_to_msg,
     set_stamp,
@@ -38,7 +38,7 @@ class SequencerNode(Node):
         self.target_pub = {a: self.create_publisher(PoseStamped, topic(a, "tool_target"), CONTROL_QOS) for a in arms}
         self.grasp_cli = {a: self.create_client(SetBool, topic(a, "grasp")) for a in arms}
         self.coop_cli = {a: self.create_client(SetBool, topic(a, "set_cooperative")) for a in arms}
-        self.events_pub = self.create_publisher(DiagnosticArray, "/sequencer/events", STATE_QOS)
+        self.events_pub = self.create_publisher(DiagnosticArray, "/sequencer/events", STATE_LOG_QOS)
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: {len(self.seq.events)} scheduled events")
 

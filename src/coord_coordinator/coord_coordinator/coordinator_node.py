@@ -26,6 +26,7 @@ from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
+    STATE_SUB_QOS,
     WORLD_FRAME,
     group_to_msg,
     msg_to_pose,
@@ -63,8 +64,8 @@ class CoordinatorNode(Node):
             self.create_subscription(
                 WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
             )
-            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_QOS)
-            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_QOS)
+            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_SUB_QOS)
+            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS)
         self.group_pub = self.create_publisher(DiagnosticArray, "/coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()

@@ -25,7 +25,7 @@ from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
-    STATE_QOS,
+    STATE_LOG_QOS,
     msg_to_group,
     msg_to_pose,
     msg_to_vec6,
@@ -72,11 +72,11 @@ class RecorderNode(Node):
         self._modes: dict[str, str] = {}
         self.switches: list[dict] = []
         self.events: list[dict] = []
-        self.create_subscription(DiagnosticArray, "/coordinator/group", self._on_group, STATE_QOS)
-        self.create_subscription(DiagnosticArray, "/sequencer/events", self._on_event, STATE_QOS)
+        self.create_subscription(DiagnosticArray, "/coordinator/group", self._on_group, STATE_LOG_QOS)
+        self.create_subscription(DiagnosticArray, "/sequencer/events", self._on_event, STATE_LOG_QOS)
         for a in self.names:
-            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_QOS)
-            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_QOS)
+            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_LOG_QOS)
+            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_LOG_QOS)
             if scn.schedule:  # applied torques, for the torque step at a switch
                 self.create_subscription(
                     JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS

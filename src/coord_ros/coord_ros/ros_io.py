@@ -17,9 +17,10 @@ Topics (per arm namespace /<arm>; REP 103 frames, SI units):
 Mode switching (docs/modes.md):
   /<arm>/set_cooperative             std_srvs/SetBool             arm module service
   /<arm>/tool_target                 geometry_msgs/PoseStamped    -> arm module (independent mode)
-  /<arm>/mode                        std_msgs/String              arm module, transient local
-  /<arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local
-  /coordinator/group                 diagnostic_msgs/DiagnosticArray  coordinator, transient local
+  /<arm>/mode                        std_msgs/String              arm module, transient local depth 1
+  /<arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local depth 1
+  /coordinator/group                 diagnostic_msgs/DiagnosticArray  coordinator, transient local depth 1
+  /sequencer/events                  diagnostic_msgs/DiagnosticArray  sequencer, transient local depth 100
 """
 
 from __future__ import annotations
@@ -46,10 +47,26 @@ LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-# Transient local, and deep enough that no change of a burst is lost to a live subscriber.
-STATE_QOS = QoSProfile(
+# Publishers of latched state (/<arm>/mode, /coordinator/group): depth 1 as tf_static,
+# so a late subscriber (`ros2 topic echo --once`) gets the current value, not the oldest.
+STATE_QOS = LATCHED_QOS
+# Subscribers of state that act on live changes only (arm modules, coordinator): volatile,
+# so a publisher with the CLI's default QoS (reliable, volatile) matches too; a
+# transient-local subscription never matches one (rclpy then logs "incompatible QoS",
+# and no message arrives). The latch is not needed there: every node starts from the
+# scenario's modes and grasps. Depth 20: a burst of changes is not cut to its last.
+STATE_SUB_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=20,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# A log of state changes, for consumers that need every one, including those before
+# they joined: /sequencer/events (one message per event) and the recorder's state
+# subscriptions (mode switches, group history). Transient local, deep.
+STATE_LOG_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
