@@ -23,7 +23,16 @@ from std_srvs.srv import SetBool
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
 from coord_common.cell import initial_joint_positions
 from coord_common.modes import HOLD
-from coord_ros.params import declare_scenario, declare_settle, declare_timing, declare_validated, positive
+from coord_ros.params import (
+    OVERRIDES,
+    SCENARIO_FILE,
+    TIMING,
+    NodeParameters,
+    Param,
+    declare_parameters,
+    positive,
+    settle,
+)
 from coord_ros.peers import PeerGate
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
@@ -41,26 +50,44 @@ from coord_ros.ros_io import (
     vec6_to_msg,
 )
 
+PARAMETERS = NodeParameters(
+    node="arm_module",
+    package="coord_arm_module",
+    executable="arm_module",
+    summary="One arm's module of Hsu's decentralized law (44), and independent mode (46); one per arm, "
+    "in the arm's namespace.",
+    params=(
+        SCENARIO_FILE,
+        OVERRIDES,
+        Param(
+            "arm",
+            "string",
+            "",
+            "this arm's name in the scenario (run in namespace /<arm>)",
+            lambda v, scn: None if v in scn.arms else f"must be one of {', '.join(scn.arms)}",
+            default_doc="(required)",
+        ),
+        TIMING,
+        Param("stale_after_s", "double", 0.05, "realtime: coordinator output older than this is stale", positive),
+        Param("command_timeout_s", "double", 0.2, "lockstep: wall time to wait for the coordinator's output", positive),
+        settle(0.2),
+    ),
+    example="--ros-args -r __ns:=/left -p scenario_file:=two_arm_transport -p arm:=left",
+)
+
 
 class ArmModuleNode(Node):
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs):
         super().__init__("arm_module", **kwargs)
-        scn = declare_scenario(self)
-        self.arm = declare_validated(
-            self,
-            "arm",
-            "",
-            "this arm's name in the scenario",
-            lambda v: None if v in scn.arms else f"must be one of {', '.join(scn.arms)}",
-        )
-        timing = declare_timing(self)
-        stale = declare_validated(
-            self, "stale_after_s", 0.05, "realtime: coordinator output older than this is stale", positive
-        )
-        self.timeout = declare_validated(
-            self, "command_timeout_s", 0.2, "lockstep: wall time to wait for the coordinator's output", positive
-        )
-        self.gate = PeerGate(declare_settle(self, 0.2))
+        p = declare_parameters(self, PARAMETERS)
+        scn = p.scenario
+        self.arm = p.arm
+        timing = p.timing
+        stale = p.stale_after_s
+        self.timeout = p.command_timeout_s
+        self.gate = PeerGate(p.start_settle_s)
         q_rest = initial_joint_positions(scn, self.arm)
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm

@@ -17,7 +17,7 @@ from std_srvs.srv import SetBool
 
 from coord_bringup.sequence import Outcome, Sequence
 from coord_common.stamps import seconds
-from coord_ros.params import declare_scenario
+from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, declare_parameters
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_LOG_QOS,
@@ -28,11 +28,23 @@ from coord_ros.ros_io import (
     topic,
 )
 
+PARAMETERS = NodeParameters(
+    node="sequencer",
+    package="coord_bringup",
+    executable="sequencer",
+    summary="Plays a scenario's schedule: at each event's sim time (/clock) a tool target, a grasp or a "
+    "mode switch; each outcome on /sequencer/events.",
+    params=(SCENARIO_FILE, OVERRIDES),
+    example="--ros-args -p scenario_file:=handover",
+)
+
 
 class SequencerNode(Node):
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs):
         super().__init__("sequencer", **kwargs)
-        scn = declare_scenario(self)
+        scn = declare_parameters(self, PARAMETERS).scenario
         self.seq = Sequence(scn)
         arms = sorted({e.arm for e in scn.schedule})
         self.target_pub = {a: self.create_publisher(PoseStamped, topic(a, "tool_target"), CONTROL_QOS) for a in arms}

@@ -21,7 +21,7 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from coord_common.arm_model import order_joint_state
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
-from coord_ros.params import declare_scenario, declare_validated
+from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, Param, declare_parameters, one_of
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
@@ -37,18 +37,37 @@ from coord_ros.ros_io import (
     vec6_to_msg,
 )
 
+PARAMETERS = NodeParameters(
+    node="coordinator",
+    package="coord_coordinator",
+    executable="coordinator",
+    summary="The coordinator of Hsu's decentralized law (40)-(43): each arm's psi and f_s, the group, "
+    "the load distribution.",
+    params=(
+        SCENARIO_FILE,
+        OVERRIDES,
+        Param(
+            "state_source",
+            "string",
+            "contact_odom",
+            "object state from `contact_odom` (the arms' kinematics) or `object_odom` (/object/odom, "
+            "e.g. motion capture)",
+            one_of("contact_odom", "object_odom"),
+            constraints="contact_odom | object_odom",
+        ),
+    ),
+    example="--ros-args -p scenario_file:=two_arm_transport",
+)
+
 
 class CoordinatorNode(Node):
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs):
         super().__init__("coordinator", **kwargs)
-        scn = declare_scenario(self)
-        source = declare_validated(
-            self,
-            "state_source",
-            "contact_odom",
-            "object state from contact_odom (arms' kinematics) or object_odom (/object/odom)",
-            lambda v: None if v in ("contact_odom", "object_odom") else "contact_odom or object_odom",
-        )
+        p = declare_parameters(self, PARAMETERS)
+        scn = p.scenario
+        source = p.state_source
         self.core = CoordinatorCore(scn, source)
         self.names = self.core.all_arms
         self._log = Throttle(1.0)

@@ -20,7 +20,7 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from coord_common.modes import OUT
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
-from coord_ros.params import declare_scenario, declare_validated
+from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, Param, declare_parameters
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
@@ -33,19 +33,37 @@ from coord_ros.ros_io import (
     topic,
 )
 
-
-class RecorderNode(Node):
-    def __init__(self, **kwargs):
-        super().__init__("recorder", **kwargs)
-        self.scenario = scn = declare_scenario(self)
-        self.out_dir = declare_validated(
-            self,
+PARAMETERS = NodeParameters(
+    node="recorder",
+    package="coord_eval",
+    executable="recorder",
+    summary="Evaluation: records the truth topics and commands, and writes the report when the bridge is done.",
+    params=(
+        SCENARIO_FILE,
+        OVERRIDES,
+        Param(
             "out_dir",
+            "string",
             "",
             "folder for report.json, timeseries.csv, tracking.png",
-            lambda v: None if v else "must be set",
-        )
-        self.runner = declare_validated(self, "runner", "graph", "label of the runner in the report")
+            lambda v, _: None if v else "must be set",
+            default_doc="(required)",
+        ),
+        Param("runner", "string", "graph", "label of the runner in the report"),
+    ),
+    example="--ros-args -p scenario_file:=two_arm_transport -p out_dir:=out/two_arm_transport",
+)
+
+
+class RecorderNode(Node):
+    PARAMETERS = PARAMETERS
+
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self.scenario = scn = p.scenario
+        self.out_dir = p.out_dir
+        self.runner = p.runner
         self.names = scn.arm_names
         self.eval = Evaluator(scn)
         self.rejections = Rejections(self.get_logger())

@@ -1,4 +1,5 @@
-"""One `main` for every node executable: init, spin on the EventsExecutor
+"""One `main` for every node executable: --help from the node's parameter table,
+init, spin on the EventsExecutor
 (on the transport graph: real-time factor 0.32 against 0.21 for the
 SingleThreadedExecutor), clean shutdown on
 SIGINT/SIGTERM, exit code 2 on a bad parameter or scenario."""
@@ -14,6 +15,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.task import Future
+
+from coord_ros.params import help_text, wants_help
 
 
 def make_executor(context=None):
@@ -35,8 +38,13 @@ def make_executor(context=None):
 
 def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = None, linger_s: float = 1.0) -> int:
     """Run one node. `until(node)` returns an rclpy Future that ends the run when
-    done (the executor's own loop waits on it: no Python polling per event)."""
+    done (the executor's own loop waits on it: no Python polling per event).
+    -h/--help prints the node's parameter table (node_cls.PARAMETERS) before rclpy starts."""
     args = sys.argv if argv is None else argv
+    table = getattr(node_cls, "PARAMETERS", None)
+    if table is not None and wants_help(args):
+        print(help_text(table))
+        return 0
     rclpy.init(args=args)
     node = None
     try:

@@ -25,7 +25,16 @@ from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
 from coord_common.stamps import StepClock
-from coord_ros.params import declare_scenario, declare_settle, declare_timing, declare_validated, positive
+from coord_ros.params import (
+    OVERRIDES,
+    SCENARIO_FILE,
+    TIMING,
+    NodeParameters,
+    Param,
+    declare_parameters,
+    positive,
+    settle,
+)
 from coord_ros.peers import PeerGate
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
@@ -39,28 +48,60 @@ from coord_ros.ros_io import (
 )
 from coord_sim_bridge.sim import PyBulletCell
 
+PARAMETERS = NodeParameters(
+    node="sim_bridge",
+    package="coord_sim_bridge",
+    executable="sim_bridge",
+    summary="PyBullet standing in for the cell's hardware behind ros2_control's topics (joint_states, "
+    "effort_controller/commands), and the evaluation-only truth.",
+    params=(
+        SCENARIO_FILE,
+        OVERRIDES,
+        TIMING,
+        Param(
+            "command_timeout_s",
+            "double",
+            0.5,
+            "lockstep: wall time to wait for every arm's command (then the step is counted missed)",
+            positive,
+        ),
+        Param("publish_truth", "bool", True, "publish the evaluation-only topics"),
+        Param(
+            "wait_for_subscribers",
+            "string_array",
+            [""],
+            "topics that need a subscriber before the first step (the demo waits for the recorder)",
+        ),
+        Param(
+            "attach_at_start", "bool", True, "grasp the object at start where the scenario says (`arms.<a>.grasped`)"
+        ),
+        settle(0.3),
+        Param(
+            "gui",
+            "bool",
+            lambda scn: bool(scn.sim.gui),
+            "PyBullet GUI instead of DIRECT",
+            default_doc="scenario `sim.gui`",
+        ),
+    ),
+    example="--ros-args -p scenario_file:=two_arm_transport -p timing:=lockstep",
+)
+
 
 class SimBridgeNode(Node):
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs):
         super().__init__("sim_bridge", **kwargs)
-        self.scenario = scn = declare_scenario(self)
-        self.timing = declare_timing(self)
-        self.command_timeout = declare_validated(
-            self, "command_timeout_s", 0.5, "lockstep: wall time to wait for every arm's command", positive
-        )
-        self.publish_truth = declare_validated(self, "publish_truth", True, "publish evaluation-only truth topics")
-        self.wait_for = [
-            t
-            for t in declare_validated(
-                self, "wait_for_subscribers", [""], "topics that need a subscriber before the first step"
-            )
-            if t
-        ]
-        self.attach_at_start = declare_validated(
-            self, "attach_at_start", True, "grasp the object at start where the scenario says (arms.<a>.grasped)"
-        )
-        self.gate = PeerGate(declare_settle(self, 0.3))
-        gui = declare_validated(self, "gui", bool(scn.sim.gui), "PyBullet GUI instead of DIRECT")
+        p = declare_parameters(self, PARAMETERS)
+        self.scenario = scn = p.scenario
+        self.timing = p.timing
+        self.command_timeout = p.command_timeout_s
+        self.publish_truth = p.publish_truth
+        self.wait_for = p.wait_for_subscribers
+        self.attach_at_start = p.attach_at_start
+        self.gate = PeerGate(p.start_settle_s)
+        gui = p.gui
         self.names = scn.arm_names
         q0 = {a: initial_joint_positions(scn, a) for a in self.names}
         self.cell = PyBulletCell(scn, q0, gui=gui)
