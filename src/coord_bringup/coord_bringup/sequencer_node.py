@@ -17,10 +17,10 @@ from std_srvs.srv import SetBool
 
 from coord_bringup.sequence import Outcome, Sequence
 from coord_common.stamps import seconds
-from coord_ros.params import declare_scenario
+from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, declare_parameters
 from coord_ros.ros_io import (
     CONTROL_QOS,
-    STATE_QOS,
+    STATE_LOG_QOS,
     WORLD_FRAME,
     pose_to_msg,
     set_stamp,
@@ -28,17 +28,29 @@ from coord_ros.ros_io import (
     topic,
 )
 
+PARAMETERS = NodeParameters(
+    node="sequencer",
+    package="coord_bringup",
+    executable="sequencer",
+    summary="Plays a scenario's schedule: at each event's sim time (/clock) a tool target, a grasp or a "
+    "mode switch; each outcome on /sequencer/events.",
+    params=(SCENARIO_FILE, OVERRIDES),
+    example="--ros-args -p scenario_file:=handover",
+)
+
 
 class SequencerNode(Node):
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs):
         super().__init__("sequencer", **kwargs)
-        scn = declare_scenario(self)
+        scn = declare_parameters(self, PARAMETERS).scenario
         self.seq = Sequence(scn)
         arms = sorted({e.arm for e in scn.schedule})
         self.target_pub = {a: self.create_publisher(PoseStamped, topic(a, "tool_target"), CONTROL_QOS) for a in arms}
         self.grasp_cli = {a: self.create_client(SetBool, topic(a, "grasp")) for a in arms}
         self.coop_cli = {a: self.create_client(SetBool, topic(a, "set_cooperative")) for a in arms}
-        self.events_pub = self.create_publisher(DiagnosticArray, "sequencer/events", STATE_QOS)
+        self.events_pub = self.create_publisher(DiagnosticArray, "sequencer/events", STATE_LOG_QOS)
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: {len(self.seq.events)} scheduled events")
 

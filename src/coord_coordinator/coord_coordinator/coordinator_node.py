@@ -22,11 +22,12 @@ from coord_common.arm_model import order_joint_state
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_ros.cdr import JointStateDecoder
-from coord_ros.params import declare_scenario, declare_validated, positive
+from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, Param, declare_parameters, one_of, positive
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_QOS,
+    STATE_SUB_QOS,
     WORLD_FRAME,
     command_encoder,
     decode_contact_state,
@@ -39,26 +40,49 @@ from coord_ros.ros_io import (
     vec6_to_msg,
 )
 
+PARAMETERS = NodeParameters(
+    node="coordinator",
+    package="coord_coordinator",
+    executable="coordinator",
+    summary="The coordinator of Hsu's decentralized law (40)-(43): each arm's psi and F_s (one command), "
+    "the group, the load distribution.",
+    params=(
+        SCENARIO_FILE,
+        OVERRIDES,
+        Param(
+            "state_source",
+            "string",
+            "contact_odom",
+            "object state from `contact_odom` (the arms' contact states) or `object_odom` (object/odom, "
+            "e.g. motion capture)",
+            one_of("contact_odom", "object_odom"),
+            constraints="contact_odom | object_odom",
+        ),
+        Param(
+            "diagnostics_period_s",
+            "double",
+            0.02,
+            "period of the decimated diagnostics (coordinator/error)",
+            positive,
+        ),
+    ),
+    example="--ros-args -p scenario_file:=two_arm_transport",
+)
+
 
 class CoordinatorNode(Node):
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs):
         super().__init__("coordinator", **kwargs)
-        scn = declare_scenario(self)
-        source = declare_validated(
-            self,
-            "state_source",
-            "contact_odom",
-            "object state from contact_odom (arms' kinematics) or object_odom (/object/odom)",
-            lambda v: None if v in ("contact_odom", "object_odom") else "contact_odom or object_odom",
-        )
+        p = declare_parameters(self, PARAMETERS)
+        scn = p.scenario
+        source = p.state_source
         self.core = CoordinatorCore(scn, source)
         self.names = self.core.all_arms
         self._log = Throttle(1.0)
         self.rejections = Rejections(self.get_logger())
-        diag_period = declare_validated(
-            self, "diagnostics_period_s", 0.02, "period of the decimated diagnostics (coordinator/error)", positive
-        )
-        self._diag_every = max(1, int(round(diag_period / scn.dt)))
+        self._diag_every = max(1, int(round(p.diagnostics_period_s / scn.dt)))
         self._computed = 0
         # The control path as CDR bytes (coord_ros.cdr): no rclpy message objects per step.
         self.command_pub = {}
@@ -74,8 +98,8 @@ class CoordinatorNode(Node):
             self.create_subscription(
                 WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
             )
-            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_QOS)
-            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_QOS)
+            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_SUB_QOS)
+            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS)
         self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()

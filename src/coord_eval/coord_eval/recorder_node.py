@@ -21,12 +21,12 @@ from coord_common.modes import OUT
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
 from coord_ros.cdr import JointStateDecoder
-from coord_ros.params import declare_scenario, declare_validated
+from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, Param, declare_parameters
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
-    STATE_QOS,
+    STATE_LOG_QOS,
     decode_command,
     msg_to_group,
     msg_to_pose,
@@ -35,19 +35,37 @@ from coord_ros.ros_io import (
     topic,
 )
 
-
-class RecorderNode(Node):
-    def __init__(self, **kwargs):
-        super().__init__("recorder", **kwargs)
-        self.scenario = scn = declare_scenario(self)
-        self.out_dir = declare_validated(
-            self,
+PARAMETERS = NodeParameters(
+    node="recorder",
+    package="coord_eval",
+    executable="recorder",
+    summary="Evaluation: records the truth topics and commands, and writes the report when the bridge is done.",
+    params=(
+        SCENARIO_FILE,
+        OVERRIDES,
+        Param(
             "out_dir",
+            "string",
             "",
             "folder for report.json, timeseries.csv, tracking.png",
-            lambda v: None if v else "must be set",
-        )
-        self.runner = declare_validated(self, "runner", "graph", "label of the runner in the report")
+            lambda v, _: None if v else "must be set",
+            default_doc="(required)",
+        ),
+        Param("runner", "string", "graph", "label of the runner in the report"),
+    ),
+    example="--ros-args -p scenario_file:=two_arm_transport -p out_dir:=out/two_arm_transport",
+)
+
+
+class RecorderNode(Node):
+    PARAMETERS = PARAMETERS
+
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self.scenario = scn = p.scenario
+        self.out_dir = p.out_dir
+        self.runner = p.runner
         self.names = scn.arm_names
         self.eval = Evaluator(scn)
         self._decoders: dict[str, JointStateDecoder] = {}
@@ -77,11 +95,11 @@ class RecorderNode(Node):
         self._modes: dict[str, str] = {}
         self.switches: list[dict] = []
         self.events: list[dict] = []
-        self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_QOS)
-        self.create_subscription(DiagnosticArray, "sequencer/events", self._on_event, STATE_QOS)
+        self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_LOG_QOS)
+        self.create_subscription(DiagnosticArray, "sequencer/events", self._on_event, STATE_LOG_QOS)
         for a in self.names:
-            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_QOS)
-            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_QOS)
+            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_LOG_QOS)
+            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_LOG_QOS)
             if scn.schedule:  # applied torques, for the torque step at a switch
                 self.create_subscription(
                     JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
