@@ -3,8 +3,10 @@
 #   scripts/launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--no-record]
 # Uses `ros2 run` where the ros2 CLI exists, else the same installed executables
 # (install/lib/<pkg>/<exe>); each node in a process group of its own, stopped on
-# exit or Ctrl-C with SIGINT, then SIGTERM, then SIGKILL to the whole group. With the recorder (default) it returns when the
-# report is written; without, when the bridge finishes. Node logs: DIR/logs/.
+# exit or Ctrl-C with SIGINT, then SIGTERM, then SIGKILL to the whole group. It returns
+# when the bridge has run the scenario and every node has stopped; then (unless
+# --no-record) it merges the nodes' recordings into DIR/bag/ and writes the report
+# from it (coord_eval.evaluate). Node logs: DIR/logs/.
 set -euo pipefail
 scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
 shift
@@ -87,7 +89,7 @@ trap stop_all EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
-[ "$record" = 1 ] && run_node recorder coord_eval recorder
+rm -rf "$out/recording" "$out/bag"  # a recording is one run's: never merge another's parts
 run_node coordinator coord_coordinator coordinator
 for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__node:=arm_module_$a"; done
 [ "$schedule" = yes ] && run_node sequencer coord_bringup sequencer
@@ -99,12 +101,14 @@ echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); lo
 tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null \
   | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
 progress_pid=$!
-wait_pid="$bridge_pid"
-[ "$record" = 1 ] && wait_pid="${pids[0]}"
 status=0
-wait "$wait_pid" || status=$?
+wait "$bridge_pid" || status=$?
 if [ "$status" != 0 ]; then
-  echo "[launch] a node failed (exit $status); its log:" >&2
-  [ "$record" = 1 ] && tail -n 20 "$out/logs/recorder.log" >&2 || tail -n 20 "$out/logs/sim_bridge.log" >&2
+  echo "[launch] the bridge failed (exit $status); its log:" >&2
+  tail -n 20 "$out/logs/sim_bridge.log" >&2
+fi
+stop_all  # every node closes its recording
+if [ "$record" = 1 ]; then
+  python -m coord_eval.evaluate "$out" || status=$?
 fi
 exit "$status"

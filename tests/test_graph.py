@@ -20,6 +20,7 @@ from std_msgs.msg import Float64MultiArray
 from conftest import REPO, scenario_path
 from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND
 from coord_bringup.graph import run_in_process
+from coord_common.config import load_scenario
 from coord_ros.node_main import make_executor
 
 pytestmark = pytest.mark.slow
@@ -46,6 +47,37 @@ def test_in_process_transport_tracks_and_squeezes(in_process_run):
     assert r["torque_saturation_fraction"] == 0.0
     for f in ("report.json", "timeseries.csv", "tracking.png", "distribution.png"):
         assert (out / f).stat().st_size > 0
+
+
+def test_every_run_leaves_a_rosbag2_that_reads_back_as_the_report(in_process_run):
+    """out/<run>/bag/: metadata.yaml + MCAP of every topic the nodes published (and the
+    bridge's truth), read back with rosbags: the topic list, the counts, and a sample
+    that reproduces a row of the report's time series."""
+    from coord_common.trajectory import SE3Trajectory
+    from coord_ros.bag import bag_topics, read_bag
+
+    out, r, _ = in_process_run
+    bag = out / "bag"
+    assert (bag / "metadata.yaml").exists() and any(f.suffix == ".mcap" for f in bag.iterdir())
+    topics = bag_topics(bag)
+    steps = r["steps"]
+    for a in ("left", "right"):
+        assert topics[f"/{a}/joint_states"].count == steps + 1  # every published state
+        assert topics[f"/{a}/contact_state"].count == steps + 1
+        assert topics[f"/{a}/command"].count >= steps
+        assert topics[f"/{a}/effort_controller/commands"].type == "std_msgs/msg/Float64MultiArray"
+    assert topics["/object/odom_truth"].count == steps + 1  # recorded every step, published decimated
+    assert {"/coordinator/internal_force", "/coordinator/error", "/coordinator/group", "/clock"} <= set(topics)
+    total = sum(t.count for t in topics.values())
+    assert r["recording"] == {"bag": "bag", "messages": total, "complete": True, "cut": []}
+    # A sample: the object's pose at 1 s, against the desired pose, is the report's error then.
+    rows = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    row = rows[np.argmin(np.abs(rows[:, 0] - 1.0))]
+    odom = next(m for m in read_bag(bag, ["/object/odom_truth"]) if m.log_time_ns == round(row[0] * 1e9))
+    scn = load_scenario(SCENARIO, ["duration=2.0"])
+    d = SE3Trajectory.from_waypoints(scn.waypoints).sample(row[0])
+    p = odom.msg.pose.pose.position
+    np.testing.assert_allclose([p.x, p.y, p.z] - d.position, row[1:4], atol=1e-12)
 
 
 def _column(path, name):

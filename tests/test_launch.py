@@ -95,14 +95,14 @@ def test_stopping_the_script_through_ros2_run_stops_every_node(tmp_path, stop, c
     assert "stepping" in bridge_log.read_text()
     started = (tmp_path / "ros2.log").read_text().split("\n")
     assert sorted(line.split()[2] for line in started if line) == sorted(
-        ["recorder", "coordinator", "arm_module", "arm_module", "sim_bridge"]
+        ["coordinator", "arm_module", "arm_module", "sim_bridge"]
     )
     # Each wrapper leads a process group of its own, its node inside it.
     for line in filter(None, started):
         pid = int(line.split()[0])
         assert os.getpgid(pid) == pid
     wrappers_and_nodes = _processes_of(out)
-    assert len(wrappers_and_nodes) >= 10, wrappers_and_nodes  # 5 wrappers and their 5 nodes
+    assert len(wrappers_and_nodes) >= 8, wrappers_and_nodes  # 4 wrappers and their 4 nodes
     stop(proc.pid)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == code, err

@@ -22,7 +22,6 @@ EXECUTABLES = {
     "arm_module": "coord_arm_module/arm_module",
     "coordinator": "coord_coordinator/coordinator",
     "sequencer": "coord_bringup/sequencer",
-    "recorder": "coord_eval/recorder",
 }
 
 

@@ -12,11 +12,11 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Evaluation of a run against the simulator's own state: report, CSV, plots, and the recorder node.",
+    description="Evaluation of a run against the simulator's own state: report, CSV, plots (from the run's rosbag2).",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "recorder = coord_eval.recorder_node:main",
+            "evaluate = coord_eval.evaluate:main",
         ],
     },
 )

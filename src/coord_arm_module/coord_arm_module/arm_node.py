@@ -24,6 +24,7 @@ from coord_common.modes import HOLD
 from coord_ros.cdr import CdrError, JointStateDecoder, encode_float64_array
 from coord_ros.params import (
     OVERRIDES,
+    RECORD_DIR,
     SCENARIO_FILE,
     TIMING,
     NodeParameters,
@@ -33,6 +34,7 @@ from coord_ros.params import (
     settle,
 )
 from coord_ros.peers import PeerGate
+from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
@@ -70,6 +72,7 @@ PARAMETERS = NodeParameters(
         Param("stale_after_s", "double", 0.05, "realtime: coordinator output older than this is stale", positive),
         Param("command_timeout_s", "double", 0.2, "lockstep: wall time to wait for the coordinator's output", positive),
         settle(0.2),
+        RECORD_DIR,
     ),
     example="--ros-args -r __node:=arm_module_left -p scenario_file:=two_arm_transport -p arm:=left",
 )
@@ -109,6 +112,11 @@ class ArmModuleNode(Node):
         self._pending_since = None
         self._last_mode = None
         # Mode switching (45)-(46), docs/modes.md.
+        self.rec = rec = NodeRecording(self, p.record_dir)
+        self._rec_contact = rec.channel(topic(a, "contact_state"), JointState, CONTROL_QOS)
+        self._rec_effort = rec.channel(topic(a, "effort_controller/commands"), Float64MultiArray, CONTROL_QOS)
+        self._rec_capacity = rec.channel(topic(a, "capacity"), WrenchStamped, CONTROL_QOS)
+        self._rec_mode = rec.channel(topic(a, "mode"), String, STATE_QOS)
         self.mode_pub = self.create_publisher(String, topic(a, "mode"), STATE_QOS)
         self._published_mode = None
         self._publish_mode()
@@ -136,7 +144,9 @@ class ArmModuleNode(Node):
     def _publish_mode(self) -> None:
         mode = self.core.control_mode
         if mode != self._published_mode:
-            self.mode_pub.publish(String(data=mode))
+            msg = String(data=mode)
+            self.mode_pub.publish(msg)
+            self.rec.record(self._rec_mode, msg, self.core.last_state_ns or 0)
             if self._published_mode is not None:
                 self.get_logger().info(f"control mode {self._published_mode} -> {mode}")
             self._published_mode = mode
@@ -190,11 +200,14 @@ class ArmModuleNode(Node):
             self._reject(f"{self.arm}/joint_states", exc)
             return
         X, tw = self.core.contact_state()
-        self.contact_pub.publish(self._contact.encode(ns, contact_state_values(X, tw)))
+        data = self._contact.encode(ns, contact_state_values(X, tw))
+        self.contact_pub.publish(data)
+        self.rec.record_raw(self._rec_contact, data, ns)
         if self._states % self._capacity_every == 0:
             set_stamp(self._capacity.header.stamp, ns)
             vec6_to_msg(self.core.capacity(), self._capacity.wrench.force, self._capacity.wrench.torque)
             self.capacity_pub.publish(self._capacity)
+            self.rec.record(self._rec_capacity, self._capacity)
         self._states += 1
         if res is None:
             self._pending_since = time.monotonic()
@@ -223,7 +236,14 @@ class ArmModuleNode(Node):
             else:
                 self.get_logger().info(text)
             self._last_mode = res.mode
-        self.cmd_pub.publish(encode_float64_array(res.tau))
+        data = encode_float64_array(res.tau)
+        self.cmd_pub.publish(data)
+        self.rec.record_raw(self._rec_effort, data, self.core.last_state_ns or 0)
+
+
+    def destroy_node(self):
+        self.rec.close()
+        return super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

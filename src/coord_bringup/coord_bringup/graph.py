@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
+import time
 from collections.abc import Callable
 
 import yaml
@@ -30,28 +32,30 @@ def node_parameters(
     overrides: list[str],
     out_dir: str,
     timing: str = "lockstep",
-    wait_for_recorder: bool = True,
-    publish_truth: bool = True,
+    record: bool = True,
 ) -> dict:
     """Parameters of every node, keyed as in a ROS 2 params file: what all share under
     `/**`, each node's own under `/**/<node name>`, so that a namespaced graph (a cell
-    namespace) finds them too."""
+    namespace) finds them too. With `record`, every node records what it publishes
+    into out_dir/recording (coord_eval.evaluate makes the bag and the report of it)."""
     scenario_file = resolve_scenario(scenario_file)
     scn = load_resolved_scenario(scenario_file, overrides)  # validate before anything starts
-    common = {"scenario_file": os.path.abspath(scenario_file), "overrides": list(overrides) or [""]}
+    out_dir = os.path.abspath(out_dir)
+    common = {
+        "scenario_file": os.path.abspath(scenario_file),
+        "overrides": list(overrides) or [""],
+        "record_dir": os.path.join(out_dir, "recording") if record else "",
+    }
     params = {
         "/**": {"ros__parameters": common},
         "/**/sim_bridge": {
             "ros__parameters": {
                 "timing": timing,
-                "publish_truth": publish_truth,
-                "wait_for_subscribers": (["object/odom_truth"] if wait_for_recorder else [])
-                + (["/clock"] if scn.schedule else [])
-                or [""],
+                "wait_for_subscribers": ["/clock"] if scn.schedule else [""],
+                "summary_file": os.path.join(out_dir, "logs", "sim_bridge.json"),
             }
         },
         "/**/coordinator": {"ros__parameters": {}},
-        "/**/recorder": {"ros__parameters": {"out_dir": os.path.abspath(out_dir)}},
     }
     for a in scn.arm_names:
         params[f"/**/{arm_module_name(a)}"] = {"ros__parameters": {"arm": a, "timing": timing}}
@@ -89,8 +93,10 @@ def run_in_process(
     timeout_s: float = 600.0,
     extra: dict | None = None,
     inspect: Callable[[dict], None] | None = None,
-) -> dict:
-    """Run the whole graph in this process; returns the recorder's report.
+    record: bool = True,
+) -> dict | None:
+    """Run the whole graph in this process and return its report (evaluated from the
+    nodes' recordings, as after a multi-process run; None without `record`).
     `extra` maps a node name (sim_bridge, coordinator, arm_module_<arm>, ...) to
     more parameters; `inspect`, if given, is called with the nodes by name once the
     run is over (before they are destroyed), for tests that look inside."""
@@ -100,13 +106,15 @@ def run_in_process(
     from coord_arm_module.arm_node import ArmModuleNode
     from coord_bringup.sequencer_node import SequencerNode
     from coord_coordinator.coordinator_node import CoordinatorNode
-    from coord_eval.recorder_node import RecorderNode
+    from coord_eval.evaluate import RECORDING, evaluate_run
     from coord_ros.node_main import make_executor
     from coord_sim_bridge.bridge_node import SimBridgeNode
 
-    params = node_parameters(scenario_file, overrides, out_dir, timing)
+    params = node_parameters(scenario_file, overrides, out_dir, timing, record)
     for key, more in (extra or {}).items():
         params[f"/**/{key.strip('/')}"]["ros__parameters"].update(more)
+    os.makedirs(os.path.join(out_dir, "logs"), exist_ok=True)
+    shutil.rmtree(os.path.join(out_dir, RECORDING), ignore_errors=True)
 
     def overrides_of(node):
         return [Parameter(k, value=v) for k, v in parameters_of(params, node).items()]
@@ -116,7 +124,6 @@ def run_in_process(
     nodes: dict = {}
     try:
         kw = {"context": context}
-        recorder = nodes["recorder"] = RecorderNode(parameter_overrides=overrides_of("recorder"), **kw)
         nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
         for key in params:
             name = key.rsplit("/", 1)[-1]
@@ -128,16 +135,21 @@ def run_in_process(
         executor = make_executor(context)
         for n in nodes.values():
             executor.add_node(n)
-        executor.spin_until_future_complete(recorder.finished, timeout_sec=timeout_s)
-        if not recorder.done:
+        executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
+        if not bridge.done:
             raise TimeoutError(f"the graph did not finish within {timeout_s} s (step {bridge.k})")
+        end = time.monotonic() + 0.2  # the last commands and group notices
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
         if inspect is not None:
             inspect(nodes)
-        return recorder.report
     finally:
         for n in nodes.values():
-            n.destroy_node()
+            n.destroy_node()  # closes each node's recording
         rclpy.shutdown(context=context)
+    if not record:
+        return None
+    return evaluate_run(out_dir, load_resolved_scenario(resolve_scenario(scenario_file), overrides))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--no-record",
         action="store_true",
-        help="params: the bridge neither waits for a recorder nor publishes truth topics",
+        help="plan/params: the nodes record nothing (no bag, no report)",
     )
     args = ap.parse_args(argv)
     try:
@@ -172,8 +184,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.overrides,
                 out,
                 args.timing,
-                wait_for_recorder=not args.no_record,
-                publish_truth=not args.no_record,
+                record=not args.no_record,
             ),
         )
         print(f"name={scn.name}\nout={out}\nparams={path}\narms={' '.join(scn.arm_names)}")
@@ -193,8 +204,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.overrides,
                 out,
                 args.timing,
-                wait_for_recorder=not args.no_record,
-                publish_truth=not args.no_record,
+                record=not args.no_record,
             ),
         )
         print(path)

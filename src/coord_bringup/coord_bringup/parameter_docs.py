@@ -22,10 +22,9 @@ def tables() -> dict[str, NodeParameters]:
     from coord_arm_module.arm_node import PARAMETERS as ARM
     from coord_bringup.sequencer_node import PARAMETERS as SEQUENCER
     from coord_coordinator.coordinator_node import PARAMETERS as COORDINATOR
-    from coord_eval.recorder_node import PARAMETERS as RECORDER
     from coord_sim_bridge.bridge_node import PARAMETERS as BRIDGE
 
-    return {t.node: t for t in (BRIDGE, ARM, COORDINATOR, SEQUENCER, RECORDER)}
+    return {t.node: t for t in (BRIDGE, ARM, COORDINATOR, SEQUENCER)}
 
 
 def render(text: str) -> str:

@@ -17,7 +17,8 @@ from std_srvs.srv import SetBool
 
 from coord_bringup.sequence import Outcome, Sequence
 from coord_common.stamps import seconds
-from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, declare_parameters
+from coord_ros.params import OVERRIDES, RECORD_DIR, SCENARIO_FILE, NodeParameters, declare_parameters
+from coord_ros.recording import NodeRecording
 from coord_ros.ros_io import (
     CONTROL_QOS,
     STATE_LOG_QOS,
@@ -34,7 +35,7 @@ PARAMETERS = NodeParameters(
     executable="sequencer",
     summary="Plays a scenario's schedule: at each event's sim time (/clock) a tool target, a grasp or a "
     "mode switch; each outcome on /sequencer/events.",
-    params=(SCENARIO_FILE, OVERRIDES),
+    params=(SCENARIO_FILE, OVERRIDES, RECORD_DIR),
     example="--ros-args -p scenario_file:=handover",
 )
 
@@ -44,13 +45,17 @@ class SequencerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("sequencer", **kwargs)
-        scn = declare_parameters(self, PARAMETERS).scenario
+        p = declare_parameters(self, PARAMETERS)
+        scn = p.scenario
         self.seq = Sequence(scn)
         arms = sorted({e.arm for e in scn.schedule})
         self.target_pub = {a: self.create_publisher(PoseStamped, topic(a, "tool_target"), CONTROL_QOS) for a in arms}
         self.grasp_cli = {a: self.create_client(SetBool, topic(a, "grasp")) for a in arms}
         self.coop_cli = {a: self.create_client(SetBool, topic(a, "set_cooperative")) for a in arms}
         self.events_pub = self.create_publisher(DiagnosticArray, "sequencer/events", STATE_LOG_QOS)
+        self.rec = rec = NodeRecording(self, p.record_dir)
+        self._rec_events = rec.channel("sequencer/events", DiagnosticArray, STATE_LOG_QOS)
+        self._rec_target = {a: rec.channel(topic(a, "tool_target"), PoseStamped, CONTROL_QOS) for a in arms}
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: {len(self.seq.events)} scheduled events")
 
@@ -68,6 +73,7 @@ class SequencerNode(Node):
                 m.header.frame_id = WORLD_FRAME
                 pose_to_msg(self.seq.target_of(ev), m.pose)
                 self.target_pub[ev.arm].publish(m)
+                self.rec.record(self._rec_target[ev.arm], m)
                 self._done(out, True, "target sent")
                 continue
             cli = (self.grasp_cli if ev.action == "grasp" else self.coop_cli)[ev.arm]
@@ -101,6 +107,11 @@ class SequencerNode(Node):
             )
         ]
         self.events_pub.publish(msg)
+        self.rec.record(self._rec_events, msg, int(round(out.time * 1e9)))
+
+    def destroy_node(self):
+        self.rec.close()
+        return super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,13 +16,23 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64MultiArray, String
+from std_msgs.msg import Bool, String
 
 from coord_common.arm_model import order_joint_state
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
-from coord_ros.cdr import JointStateDecoder
-from coord_ros.params import OVERRIDES, SCENARIO_FILE, NodeParameters, Param, declare_parameters, one_of, positive
+from coord_ros.cdr import JointStateDecoder, JointStateEncoder
+from coord_ros.params import (
+    OVERRIDES,
+    RECORD_DIR,
+    SCENARIO_FILE,
+    NodeParameters,
+    Param,
+    declare_parameters,
+    one_of,
+    positive,
+)
+from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
@@ -58,6 +68,7 @@ PARAMETERS = NodeParameters(
             one_of("contact_odom", "object_odom"),
             constraints="contact_odom | object_odom",
         ),
+        RECORD_DIR,
         Param(
             "diagnostics_period_s",
             "double",
@@ -79,6 +90,8 @@ class CoordinatorNode(Node):
         scn = p.scenario
         source = p.state_source
         self.core = CoordinatorCore(scn, source)
+        self.rec = NodeRecording(self, p.record_dir)
+        self._rec_group = self.rec.channel("coordinator/group", DiagnosticArray, STATE_QOS)
         self.names = self.core.all_arms
         self._log = Throttle(1.0)
         self.rejections = Rejections(self.get_logger())
@@ -111,9 +124,17 @@ class CoordinatorNode(Node):
         if source == "object_odom":
             self.create_subscription(Odometry, "object/odom", self._on_object, CONTROL_QOS)
         self.err_pub = self.create_publisher(TwistStamped, "coordinator/error", CONTROL_QOS)
-        self.fi_pub = self.create_publisher(Float64MultiArray, "coordinator/internal_force", CONTROL_QOS)
-        self._err, self._fi = TwistStamped(), Float64MultiArray()
+        # F_Ic of the step, 6 per scenario arm (zero outside the group), named <arm>/f_x ... <arm>/m_z.
+        self.fi_pub = self.create_publisher(JointState, "coordinator/internal_force", CONTROL_QOS)
+        parts = ("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
+        self._fi = JointStateEncoder(WORLD_FRAME, [f"{a}/{c}" for a in self.names for c in parts], 6 * len(self.names))
+        self._err = TwistStamped()
         self._err.header.frame_id = WORLD_FRAME
+        rec = self.rec
+        self._rec_command = {a: rec.channel(topic(a, "command"), JointState, CONTROL_QOS) for a in self.names}
+        self._rec_fi = rec.channel("coordinator/internal_force", JointState, CONTROL_QOS)
+        self._rec_err = rec.channel("coordinator/error", TwistStamped, CONTROL_QOS)
+
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
     def _on_contact(self, arm: str, data: bytes) -> None:
@@ -152,6 +173,7 @@ class CoordinatorNode(Node):
         status = group.group_status()
         group_to_msg(msg, group.stamp, status)
         self.group_pub.publish(msg)
+        self.rec.record(self._rec_group, msg, group.stamp)
         text = ", ".join(f"{a} {st['status']}" for a, st in status.items())
         self.get_logger().info(f"group at t = {seconds(group.stamp):.3f} s: {text}")
 
@@ -191,20 +213,34 @@ class CoordinatorNode(Node):
                 "used G_P^+ instead (the arms clip what exceeds their limits)"
             )
         stamps = self.core.step_stamps
+        rec = self.rec
         for i, a in enumerate(self.core.members):  # each arm's command in that arm's own stamp
             values = np.concatenate([out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6]])
-            self.command_pub[a].publish(self._command.encode(stamps[a], values))
-        fi = np.zeros(6 * len(self.names))  # 6 per scenario arm, zero outside the group
+            data = self._command.encode(stamps[a], values)
+            self.command_pub[a].publish(data)
+            rec.record_raw(self._rec_command[a], data, stamps[a])
+        live = self._computed % self._diag_every == 0
+        self._computed += 1
+        if not (rec or live):
+            return
+        ns = self.core.last_stamp
+        fi = np.zeros(6 * len(self.names))
         for i, a in enumerate(self.core.members):
             j = self.names.index(a)
             fi[6 * j : 6 * j + 6] = out.f_internal[6 * i : 6 * i + 6]
-        self._fi.data = fi.tolist()
-        self.fi_pub.publish(self._fi)
-        if self._computed % self._diag_every == 0:
-            set_stamp(self._err.header.stamp, self.core.last_stamp)
-            vec6_to_msg(out.error, self._err.twist.linear, self._err.twist.angular)
+        fi_data = self._fi.encode(ns, fi)
+        set_stamp(self._err.header.stamp, ns)
+        vec6_to_msg(out.error, self._err.twist.linear, self._err.twist.angular)
+        rec.record_raw(self._rec_fi, fi_data, ns)
+        rec.record(self._rec_err, self._err)
+        if live:
+            self.fi_pub.publish(fi_data)
             self.err_pub.publish(self._err)
-        self._computed += 1
+
+
+    def destroy_node(self):
+        self.rec.close()
+        return super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -45,6 +45,7 @@ class Evaluator:
         start = tuple(a for a in self.names if scenario.arms[a].start_mode == COOPERATIVE)
         self.groups: list[tuple[int, tuple[str, ...]]] = [(-1, start)]
         self.attached = {a: scenario.arms[a].grasped for a in self.names}
+        self._attached_from: dict[str, list[tuple[int, bool]]] = {a: [] for a in self.names}
         self._effort: dict[str, np.ndarray] = {}
         self._steps: dict[int, float] = {}
 
@@ -71,8 +72,19 @@ class Evaluator:
         if ns >= self.groups[-1][0] and members != self.groups[-1][1]:
             self.groups.append((ns, members))
 
-    def set_attached(self, arm: str, attached: bool) -> None:
-        self.attached[arm] = bool(attached)
+    def set_attached(self, arm: str, attached: bool, from_ns: int | None = None) -> None:
+        """The gripper's state: now (a runner that feeds in step order), or from the
+        first truth sample stamped `from_ns` on (a recording read back)."""
+        if from_ns is None:
+            self.attached[arm] = bool(attached)
+        else:
+            self._attached_from[arm].append((from_ns, bool(attached)))
+
+    def _attached_at(self, arm: str, ns: int) -> bool:
+        changes = self._attached_from[arm]
+        while changes and changes[0][0] <= ns:
+            self.attached[arm] = changes.pop(0)[1]
+        return self.attached[arm]
 
     def add_applied_torque(self, ns: int, arm: str, tau: np.ndarray) -> None:
         """The torque applied over the step ending at stamp ns (for torque steps)."""
@@ -140,7 +152,7 @@ class Evaluator:
         F_cmd = np.concatenate([fs[a] for a in self.names])
         fi = self._fi.get(cmd_ns, self._fi_last)
         self._fi_last = fi
-        attached = np.array([self.attached[a] for a in self.names])
+        attached = np.array([self._attached_at(a, ns) for a in self.names])
         t = seconds(ns)
         evaluate_sample(
             self.log,

@@ -115,6 +115,15 @@ TIMING = Param(
 )
 
 
+RECORD_DIR = Param(
+    "record_dir",
+    "string",
+    "",
+    "folder for this node's recording of what it publishes (merged into the run's rosbag2 afterwards); "
+    "empty: no recording",
+)
+
+
 def settle(default_s: float) -> Param:
     """`start_settle_s`: wall time to let discovery settle once every peer is seen."""
     return Param(

@@ -356,3 +356,33 @@ def tf_message_cdr(transforms: Iterable[TransformData]) -> bytes:
         body += b"\0" * (-len(body) % 8)
         body += _TF_DOUBLES.pack(*t.translation, *t.rotation)
     return b"\x00\x01\x00\x00" + bytes(body)
+
+
+# ---------------------------------------------------------------------- nodes
+class NodeRecording:
+    """A node's recording, or nothing when its `record_dir` is empty: topics are
+    registered by the node's fully qualified names (as `ros2 bag record` sees them)."""
+
+    def __init__(self, node, directory: str):
+        self.recorder = Recorder(directory, node.get_name()) if directory else None
+        self._node = node
+
+    def __bool__(self) -> bool:
+        return self.recorder is not None
+
+    def channel(self, topic: str, msg_type: Any, qos: QoSProfile | None = None) -> int:
+        if self.recorder is None:
+            return 0
+        return self.recorder.channel(self._node.resolve_topic_name(topic), msg_type, qos)
+
+    def record(self, channel_id: int, msg: Any, stamp_ns: int | None = None) -> None:
+        if self.recorder is not None:
+            self.recorder.record(channel_id, msg, stamp_ns)
+
+    def record_raw(self, channel_id: int, cdr: bytes, stamp_ns: int) -> None:
+        if self.recorder is not None:
+            self.recorder.record_raw(channel_id, cdr, stamp_ns)
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()

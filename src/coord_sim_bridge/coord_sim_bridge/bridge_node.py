@@ -29,6 +29,7 @@ from coord_common.stamps import StepClock
 from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
 from coord_ros.params import (
     OVERRIDES,
+    RECORD_DIR,
     SCENARIO_FILE,
     TIMING,
     NodeParameters,
@@ -38,6 +39,7 @@ from coord_ros.params import (
     settle,
 )
 from coord_ros.peers import PeerGate
+from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
@@ -75,7 +77,15 @@ PARAMETERS = NodeParameters(
             "an arm whose newest command answers a state older than this many steps is held (brake-like)",
             lambda v, scn: None if v >= 1 else "must be >= 1",
         ),
-        Param("publish_truth", "bool", True, "publish the evaluation-only topics"),
+        Param("publish_truth", "bool", True, "publish the evaluation-only topics, every `truth_period_s`"),
+        Param(
+            "truth_period_s",
+            "double",
+            0.02,
+            "period of the live evaluation-only topics (the recording has every step)",
+            positive,
+        ),
+        RECORD_DIR,
         Param(
             "wait_for_subscribers",
             "string_array",
@@ -110,6 +120,7 @@ class SimBridgeNode(Node):
         self.command_timeout = p.command_timeout_s
         watchdog = p.watchdog_steps
         self.publish_truth = p.publish_truth
+        self._truth_every = max(1, int(round(p.truth_period_s / scn.dt)))
         self.wait_for = p.wait_for_subscribers
         self.attach_at_start = p.attach_at_start
         self.gate = PeerGate(p.start_settle_s)
@@ -154,6 +165,15 @@ class SimBridgeNode(Node):
             self._js_msgs[a] = JointStateEncoder("", self.joint_names[a], n, n, n)
         self.odom_pub = self.create_publisher(Odometry, "object/odom_truth", CONTROL_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
+        # The recording: every published step, and the truth the evaluation needs, in-process.
+        self.rec = rec = NodeRecording(self, p.record_dir)
+        self._rec_js = {a: rec.channel(topic(a, "joint_states"), JointState, CONTROL_QOS) for a in self.names}
+        self._rec_wrench = {a: rec.channel(topic(a, "grasp_wrench_truth"), WrenchStamped) for a in self.names}
+        self._rec_grasp = {a: rec.channel(topic(a, "grasp_state"), Bool, LATCHED_QOS) for a in self.names}
+        self._rec_odom = rec.channel("object/odom_truth", Odometry)
+        self._rec_clock = rec.channel("/clock", Clock, CONTROL_QOS)
+        for a in self.names:
+            rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
         self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
         self._odom = Odometry()
         self._wrench = WrenchStamped()
@@ -231,7 +251,10 @@ class SimBridgeNode(Node):
     def _on_grasp(self, arm: str, req, resp):
         """The gripper (the cell's rules): close only near the grasp frame, or open."""
         resp.success, resp.message = self.cell.grip(arm, bool(req.data))
-        self.grasp_pub[arm].publish(Bool(data=self.cell.is_attached(arm)))
+        state = Bool(data=self.cell.is_attached(arm))
+        self.grasp_pub[arm].publish(state)
+        # Served between steps: the measurements change from the state after the next step on.
+        self.rec.record(self._rec_grasp[arm], state, self.clock.stamp(self.published_step + 1))
         if resp.success:
             self.get_logger().info(resp.message)
         else:
@@ -242,19 +265,29 @@ class SimBridgeNode(Node):
         ns = self.clock.stamp(self.k)
         self.published_step = self.k
         # Joint states first: they start the critical path (arm modules).
+        rec = self.rec
         for a in self.names:
             q, v, eff = self.cell.joint_state(a)
-            self.js_pub[a].publish(self._js_msgs[a].encode(ns, q, v, eff))
+            data = self._js_msgs[a].encode(ns, q, v, eff)
+            self.js_pub[a].publish(data)
+            rec.record_raw(self._rec_js[a], data, ns)
         self._t_pub = time.monotonic()
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(ns, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
-        if self.publish_truth:
-            X, tw = self.cell.object_state()
-            odom_fill(self._odom, ns, "object", X, tw)
+        live = self.publish_truth and self.k % self._truth_every == 0
+        if not (rec or live):
+            return
+        rec.record(self._rec_clock, self._clock_msg, ns)
+        X, tw = self.cell.object_state()
+        odom_fill(self._odom, ns, "object", X, tw)
+        set_stamp(self._wrench.header.stamp, ns)
+        rec.record(self._rec_odom, self._odom)
+        if live:
             self.odom_pub.publish(self._odom)
-            set_stamp(self._wrench.header.stamp, ns)
-            for a in self.names:
-                vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
+        for a in self.names:
+            vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
+            rec.record(self._rec_wrench[a], self._wrench)
+            if live:
                 self.wrench_pub[a].publish(self._wrench)
 
     def _actuate(self) -> None:
@@ -343,6 +376,7 @@ class SimBridgeNode(Node):
         self.diag_pub.publish(msg)
 
     def destroy_node(self):
+        self.rec.close()
         self.cell.close()
         return super().destroy_node()
 

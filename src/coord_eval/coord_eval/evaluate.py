@@ -1,0 +1,190 @@
+"""After a run of the graph: merge every node's recording into one rosbag2
+(out/<scenario>/bag/) and compute report.json, timeseries.csv and the plots from it.
+
+Each node records what it publishes, and the bridge the evaluation-only truth, in
+its own process (coord_ros.recording), so evaluation costs the control loop no
+message; this reads them back in stamp order and feeds the shared evaluator
+(coord_eval.evaluator). A node that died leaves a cut recording: the report says
+which, and evaluates what is there.
+
+    python -m coord_eval.evaluate OUT_DIR        # the scenario from OUT_DIR/params.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import json
+import os
+import sys
+
+import numpy as np
+import yaml
+
+from coord_common.config import ConfigError, Scenario
+from coord_common.modes import OUT
+from coord_eval.evaluator import Evaluator
+from coord_eval.report import build_report, write_outputs
+from coord_ros.bag import bag_topics, merge_recordings, read_bag
+from coord_ros.cdr import JointStateDecoder
+from coord_ros.config_files import load_resolved_scenario
+from coord_ros.ros_io import decode_command, msg_to_group, msg_to_pose, msg_to_vec6
+
+RECORDING = "recording"
+BAG = "bag"
+
+
+def scenario_of(out_dir: str) -> Scenario:
+    """The scenario a run used, from the params file the launch wrote."""
+    with open(os.path.join(out_dir, "params.yaml")) as f:
+        params = yaml.safe_load(f)
+    common = params["/**"]["ros__parameters"]
+    return load_resolved_scenario(common["scenario_file"], [o for o in common["overrides"] if o])
+
+
+def _sim_stats(out_dir: str, evaluator: Evaluator) -> dict:
+    """The bridge's counters (logs/sim_bridge.json), or what can be said without them."""
+    path = os.path.join(out_dir, "logs", "sim_bridge.json")
+    if os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    n = len(evaluator.log.t)
+    return {  # the bridge did not finish: its counters are lost
+        "steps": n,
+        "missed_steps": None,
+        "rejected_commands": None,
+        "saturated_steps": 0,
+        "torque_limit_margin_min": None,
+        "wall_time_s": 0.0,
+        "cycle_median_us": float("nan"),
+        "cycle_p99_us": float("nan"),
+    }
+
+
+def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dict:
+    """Merge out_dir/recording into out_dir/bag and write the report beside it."""
+    merged = merge_recordings(os.path.join(out_dir, RECORDING), os.path.join(out_dir, BAG), overwrite=True)
+    ev = Evaluator(scenario)
+    names = scenario.arm_names
+    decoders = {a: JointStateDecoder() for a in names}
+    js_decoders = {a: JointStateDecoder() for a in names}
+    wanted = {
+        "/object/odom_truth": "truth",
+        "/coordinator/internal_force": "fi",
+        "/coordinator/group": "group",
+        "/sequencer/events": "events",
+    }
+    for a in names:
+        wanted[f"/{a}/grasp_wrench_truth"] = ("wrench", a)
+        wanted[f"/{a}/command"] = ("command", a)
+        wanted[f"/{a}/grasp_state"] = ("grasp", a)
+        wanted[f"/{a}/mode"] = ("mode", a)
+        wanted[f"/{a}/joint_states"] = ("effort", a)
+    raw = {t for t, w in wanted.items() if isinstance(w, tuple) and w[0] in ("command", "effort")}
+    switches, events, modes = [], [], {}
+    last_stamp = None
+    for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw):
+        if last_stamp is not None and stamp != last_stamp:
+            ev.drain()  # every message of the previous stamp is in
+        last_stamp = stamp
+        what = wanted[topic]
+        kind, arm = what if isinstance(what, tuple) else (what, None)
+        if kind == "truth":
+            twist = msg_to_vec6(msg.twist.twist.linear, msg.twist.twist.angular)
+            ev.add_truth(stamp, msg_to_pose(msg.pose.pose), twist)
+        elif kind == "wrench":
+            ev.add_grasp_wrench(stamp, arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
+        elif kind == "command":
+            ns, _, f_s = decode_command(decoders[arm], msg)
+            ev.add_command(ns, arm, f_s)
+        elif kind == "fi":
+            ev.add_internal_force(stamp, np.asarray(msg.position, dtype=float))
+        elif kind == "group":
+            ns, group = msg_to_group(msg)
+            ev.add_group(ns, tuple(a for a in names if group.get(a, {}).get("status", OUT) != OUT))
+        elif kind == "grasp":
+            ev.set_attached(arm, msg.data, from_ns=stamp)
+        elif kind == "effort":
+            ev.add_applied_torque(stamp, arm, js_decoders[arm].decode(msg)[5])
+        elif kind == "mode":
+            before = modes.get(arm)
+            modes[arm] = msg.data
+            if before is not None and before != msg.data:
+                switches.append({"time": stamp * 1e-9, "arm": arm, "from": before, "to": msg.data})
+        elif kind == "events":
+            events.extend(_events(msg))
+    ev.drain()
+    report = build_report(scenario, ev, runner, _sim_stats(out_dir, ev), switches, events)
+    report["recording"] = {
+        "bag": os.path.relpath(merged.bag_dir, out_dir),
+        "messages": merged.message_count,
+        "complete": not merged.incomplete,
+        "cut": [r.describe() for r in merged.incomplete],
+    }
+    write_outputs(out_dir, ev.log, report, scenario)
+    return report
+
+
+def _messages(bag_dir: str, wanted: dict, raw: set[str]):
+    """The wanted topics in log-time order (named as in `wanted`): the control path's
+    as CDR bytes, the rest decoded."""
+
+    present = bag_topics(bag_dir)
+    # The bag has fully qualified names: a cell namespace prefixes each wanted topic.
+    name = {t: next((w for w in wanted if t == w or t.endswith(w)), None) for t in present}
+    typed = [t for t, w in name.items() if w is not None and w not in raw]
+    raws = [t for t, w in name.items() if w is not None and w in raw]
+    streams = [read_bag(bag_dir, typed, decode="rclpy"), read_bag(bag_dir, raws, decode="raw")]
+    for m in heapq.merge(*streams, key=lambda m: m.log_time_ns):
+        yield name[m.topic], m.type, m.log_time_ns, m.msg
+
+
+def _events(msg) -> list[dict]:
+    out = []
+    for st in msg.status:
+        kv = {v.key: v.value for v in st.values}
+        try:
+            t = float(kv.get("time", "nan"))
+        except ValueError:
+            continue
+        out.append(
+            {
+                "time": t,
+                "arm": st.name,
+                "action": kv.get("action", ""),
+                "value": kv.get("value", ""),
+                "expect": kv.get("expect", ""),
+                "success": kv.get("success") == "true",
+                "message": st.message,
+            }
+        )
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("out_dir")
+    ap.add_argument("--runner", default="graph", help="the runner's label in the report")
+    args = ap.parse_args(argv)
+    try:
+        scenario = scenario_of(args.out_dir)
+    except (OSError, KeyError, yaml.YAMLError) as exc:
+        print(f"error: {args.out_dir}: no readable params.yaml of a run ({exc})", file=sys.stderr)
+        return 2
+    except ConfigError as exc:
+        print(f"error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    try:
+        report = evaluate_run(args.out_dir, scenario, args.runner)
+    except FileNotFoundError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    rec = report["recording"]
+    state = "complete" if rec["complete"] else "CUT: " + "; ".join(rec["cut"])
+    bag = os.path.join(args.out_dir, rec["bag"])
+    print(f"[evaluate] {rec['messages']} messages in {bag} ({state})", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
