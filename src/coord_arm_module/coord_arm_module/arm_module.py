@@ -30,7 +30,6 @@ from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING,
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
 
-
 # Realtime: the first states of a run come before any coordinator command.
 HOLD_BEFORE_FIRST_COMMAND = "no coordinator command yet"
 
