@@ -14,7 +14,7 @@ from coord_common.config.control import ControllerSpec, DistributionSpec, Squeez
 from coord_common.config.environment import SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
 from coord_common.config.modes import EventSpec, ModesSpec, TargetSpec
-from coord_common.config.objects import ObjectSpec, box_inertia
+from coord_common.config.objects import GraspSpec, JointSpec, ObjectSpec, ObjectTree, PartSpec, box_inertia
 from coord_common.config.overrides import apply_overrides
 from coord_common.config.pose import PoseSpec
 from coord_common.config.robots import RobotSpec, load_robots
@@ -27,8 +27,12 @@ __all__ = [
     "ControllerSpec",
     "DistributionSpec",
     "EventSpec",
+    "GraspSpec",
+    "JointSpec",
     "ModesSpec",
     "ObjectSpec",
+    "ObjectTree",
+    "PartSpec",
     "PoseSpec",
     "RobotSpec",
     "Scenario",

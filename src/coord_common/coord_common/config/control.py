@@ -27,11 +27,30 @@ class ArmPair(Reader):
         return "`[a, b]`, two arm names"
 
 
+class JointGains(Reader):
+    """One gain per moving object joint, in joint order: a scalar (every joint) or a
+    mapping of joint name to value (a joint left out takes `fill`)."""
+
+    def __init__(self, fill: float):
+        self.fill = fill
+
+    def read(self, v: Any, path: str, ctx: Context) -> np.ndarray:
+        names = ctx.scenario["object"].joint_names
+        if isinstance(v, dict):
+            gains = MappingOf(Number(nonneg=True), placeholder="j", keys=lambda c: names).read(v, path, ctx)
+            return np.array([gains.get(j, self.fill) for j in names])
+        return np.full(len(names), Number(nonneg=True).read(v, path, ctx))
+
+    def describe(self) -> str:
+        return "scalar or mapping of j → value, ≥ 0"
+
+
 def _grasps_apart(v: dict[str, Any], path: str, ctx: Context) -> None:
     # distribution.squeeze_request needs a direction between the grasp origins.
-    arms, grasps = ctx.scenario["arms"], ctx.scenario["object"].grasps
+    arms, obj = ctx.scenario["arms"], ctx.scenario["object"]
     a, b = v["between"]
-    if np.linalg.norm(grasps[arms[b].grasp].position - grasps[arms[a].grasp].position) < 1e-9:
+    pa, pb = (obj.grasp_in_root(arms[x].grasp).translation for x in (a, b))
+    if np.linalg.norm(pb - pa) < 1e-9:
         raise ConfigError(
             join(path, "between"), "the two grasp frames coincide: a squeeze between them has no direction"
         )
@@ -52,6 +71,10 @@ SQUEEZE = Section.of(SqueezeSpec, checks=(_grasps_apart,))
 class ControllerSpec:
     kp: np.ndarray = key(Gain(6), 400.0, "K_p of the object pose error (x y z rx ry rz), 1/s²")
     kv: np.ndarray = key(Gain(6), 40.0, "K_v, 1/s")
+    joint_kp: np.ndarray = key(  # one per moving object joint
+        JointGains(400.0), 400.0, "K_p of each object joint's coordinate error (parts-matching objects), 1/s²"
+    )
+    joint_kv: np.ndarray = key(JointGains(40.0), 40.0, "K_v of each object joint, 1/s")
     weights: dict[str, np.ndarray] = key(  # per arm 6x6 SPD block of P
         MappingOf(SPD(6), placeholder="a", keys=lambda ctx: ctx.scenario["arms"], fill=1.0),
         {},

@@ -12,7 +12,7 @@ from coord_common.config.control import CONTROLLER, DISTRIBUTION, ControllerSpec
 from coord_common.config.environment import ENVIRONMENT, SIM, SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
 from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
-from coord_common.config.objects import OBJECT, ObjectSpec
+from coord_common.config.objects import OBJECT, ObjectSpec, every_part_grasped
 from coord_common.config.overrides import apply_overrides
 from coord_common.config.readers import Context, Number, String, Vector
 from coord_common.config.robots import RegistryFile
@@ -91,6 +91,7 @@ ROOT = Section(
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
     },
     root=True,
+    checks=(every_part_grasped,),
 )
 
 
