@@ -9,12 +9,13 @@ import pinocchio as pin
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario, TargetSpec
 from coord_common.se3 import make_pose
-from coord_common.trajectory import SE3Trajectory
+from coord_common.trajectory import SE3Trajectory, joint_trajectory_of
 
 
 def initial_grasp_pose(scenario: Scenario, arm: str):
-    """World pose of an arm's grasp frame with the object at its initial pose."""
-    return scenario.object.initial_pose.se3() * scenario.object.grasps[scenario.arms[arm].grasp].se3()
+    """World pose of an arm's grasp frame with the object at its initial pose (and
+    its joints at their initial coordinates)."""
+    return scenario.object.initial_pose.se3() * scenario.object.grasp_in_root(scenario.arms[arm].grasp)
 
 
 def initial_tool_pose(scenario: Scenario, arm: str) -> pin.SE3:
@@ -38,5 +39,7 @@ def target_pose(scenario: Scenario, target: TargetSpec, event_time: float) -> pi
         return target.pose.se3()
     t = event_time if target.object_time is None else target.object_time
     d = SE3Trajectory.from_waypoints(scenario.waypoints).sample(t)
-    X = make_pose(d.position, d.rotation) * scenario.object.grasps[target.grasp].se3()
+    joints = joint_trajectory_of(scenario.waypoints)
+    q = None if joints is None else joints.sample(t).position
+    X = make_pose(d.position, d.rotation) * scenario.object.grasp_in_root(target.grasp, q)
     return X * make_pose(np.array([0.0, 0.0, -target.standoff]), np.eye(3))

@@ -3,8 +3,9 @@ cannot live in coord_common.config, which arm_model imports.
 
 `check_feasible` refuses, with a ConfigError naming the key:
 
-- an arm base inside the object at its initial pose (or within BASE_CLEARANCE_M
-  of it), or within BASE_CLEARANCE_M of another arm's base (`arms.<a>.base`);
+- an arm base inside the object (any part's box) at its initial pose (or within
+  BASE_CLEARANCE_M of it), or within BASE_CLEARANCE_M of another arm's base
+  (`arms.<a>.base`);
 - a start pose that inverse kinematics cannot reach from the arm's seed, the way
   the simulator and the arm modules compute it (`arms.<a>.grasp` or
   `arms.<a>.start_offset` when it lies beyond the arm's reach, `arms.<a>.seed[j]`
@@ -41,12 +42,16 @@ def _reach(model: ArmModel) -> tuple[np.ndarray, float]:
 
 
 def _check_bases(scenario: Scenario) -> None:
-    X = scenario.object.initial_pose.se3()
-    half = np.asarray(scenario.object.size) / 2.0 + BASE_CLEARANCE_M
+    obj = scenario.object
+    X = obj.initial_pose.se3()
+    boxes = [  # each part's box at the initial pose: its frame, centre and half extents with the clearance
+        (X * obj.tree.placement(name), np.asarray(part.center), np.asarray(part.size) / 2.0 + BASE_CLEARANCE_M)
+        for name, part in obj.tree.parts.items()
+    ]
     seen: dict[str, np.ndarray] = {}
     for a, spec in scenario.arms.items():
         p = np.asarray(spec.base.position, dtype=float)
-        if np.all(np.abs(X.actInv(p)) <= half):
+        if any(np.all(np.abs(Xp.actInv(p) - c) <= half) for Xp, c, half in boxes):
             raise ConfigError(
                 f"arms.{a}.base",
                 f"the base at {np.round(p, 3).tolist()} is inside the object at its initial pose "

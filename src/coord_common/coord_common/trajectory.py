@@ -99,3 +99,51 @@ def pose_error(
     e = np.concatenate([position - desired.position, rotation_log(rotation @ desired.rotation.T)])
     ed = np.concatenate([velocity - desired.velocity, angular_velocity - desired.angular_velocity])
     return e, ed
+
+
+@dataclass
+class JointSample:
+    """Desired object joint coordinates and their rates at one instant."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class JointTrajectory:
+    """The object joints' coordinates x_d(t) beyond the root: each joint moves between
+    waypoints on the same rest-to-rest minimum-jerk segments as the root pose (plain
+    differences, no group)."""
+
+    def __init__(self, times: list[float], values: np.ndarray):
+        values = np.asarray(values, dtype=float)
+        if values.ndim != 2 or values.shape[0] != len(times) or not len(times):
+            raise ValueError("values must be one row of joint coordinates per waypoint time")
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError("waypoint times must increase")
+        self.times = np.asarray(times, dtype=float)
+        self.values = values
+        self.n = values.shape[1]
+
+    @classmethod
+    def from_waypoints(cls, waypoints) -> JointTrajectory:
+        return cls([w.time for w in waypoints], np.array([list(w.joints.values()) for w in waypoints], dtype=float))
+
+    def sample(self, t: float) -> JointSample:
+        z = np.zeros(self.n)
+        if len(self.times) == 1 or t >= self.times[-1]:
+            return JointSample(self.values[-1].copy(), z, z.copy())
+        if t <= self.times[0]:
+            return JointSample(self.values[0].copy(), z, z.copy())
+        i = int(np.searchsorted(self.times, t, side="right") - 1)
+        T = self.times[i + 1] - self.times[i]
+        s, ds, dds = min_jerk((t - self.times[i]) / T)
+        dq = self.values[i + 1] - self.values[i]
+        return JointSample(self.values[i] + s * dq, ds / T * dq, dds / (T * T) * dq)
+
+
+def joint_trajectory_of(waypoints) -> JointTrajectory | None:
+    """The joints' part of a scenario's path, or None for a rigid object."""
+    if not waypoints[0].joints:
+        return None
+    return JointTrajectory.from_waypoints(waypoints)
