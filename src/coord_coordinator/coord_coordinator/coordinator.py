@@ -30,6 +30,12 @@ class CoordinatorCore:
     def __init__(self, scenario: Scenario, state_source: str = "contact_odom"):
         self.scenario = scenario
         self.all_arms = scenario.arm_names
+        tree = scenario.object.tree
+        if state_source == "object_odom" and tree.joints:
+            raise ValueError("state_source object_odom gives the root alone: an object with joints needs contact_odom")
+        # The part each arm's grasp moves with (memo 2.1: every part needs an arm for G to have full rank).
+        self.body_of_arm = {a: tree.body_of(scenario.object.grasp_part(scenario.arms[a].grasp)) for a in self.all_arms}
+        self.bodies = tree.bodies
         self.leave_max = scenario.modes.leave_utilization_max
         self.estimator = make_estimator(state_source)
         self.state_source = state_source
@@ -44,6 +50,7 @@ class CoordinatorCore:
         self._laws: dict[tuple[str, ...], CoordinatorLaw] = {}
         self._base_P_of: dict[tuple[str, ...], np.ndarray] = {}  # P of each group before ramps
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
+        self.last_estimate: tuple[int, np.ndarray, np.ndarray] | None = None  # (stamp, x, xd) of the last step
         self._contacts: dict[int, dict[str, tuple[pin.SE3, np.ndarray]]] = {}
         self.last_stamp: int | None = None
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
@@ -64,10 +71,16 @@ class CoordinatorCore:
             self._laws[members] = coordinator_from_scenario(self.scenario, list(members))
         return self._laws[members]
 
+    def parts_without_arm(self, arms: list[str]) -> list[str]:
+        """The parts that move on their own and that none of `arms` holds."""
+        held = {self.body_of_arm[a] for a in arms}
+        return [b for b in self.bodies if b not in held]
+
     def _select(self) -> None:
-        """Make the group's current members' law the one in use."""
+        """Make the group's current members' law the one in use (none while a part
+        has no arm of the group: G has no full rank, memo 2.1)."""
         members = tuple(self.group.members)
-        if not members:
+        if not members or self.parts_without_arm(list(members)):
             self.law = None
             return
         self.law = self._law_for(members)
@@ -84,6 +97,12 @@ class CoordinatorCore:
         joint torque use, 32) must stay under modes.leave_utilization_max."""
         if not rest:
             return False, "no arm would be left to carry the object"
+        orphans = self.parts_without_arm(rest)
+        if orphans:
+            return False, (
+                f"{arm} is the last arm on part {orphans[0]}: without it G loses rank and the part "
+                "could not be controlled (memo 2.1)"
+            )
         missing = [a for a in rest if a not in self.alphas]
         if missing:
             return False, f"no capacity report yet from {', '.join(missing)}"
@@ -183,7 +202,7 @@ class CoordinatorCore:
             self._select()
             self.group.update_leave_checks()
         members = self.group.members
-        if not members:
+        if not members or self.law is None:  # no group, or one that does not hold every part
             self._contacts.pop(ns, None)
             self.last_stamp = ns
             return None
@@ -193,6 +212,7 @@ class CoordinatorCore:
         q, v = self.estimator.estimate(ns, contacts, members, self.law.model)
         self.last_stamp = ns
         self._last_state = (q, v)
+        self.last_estimate = (ns, q, v)
         t = seconds(ns)  # scenario time is sim time: the bridge's clock starts at 0
         lam, scales = self.group.ramped(ns)
         P = self._base_P_of[tuple(members)]

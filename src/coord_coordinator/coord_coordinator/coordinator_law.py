@@ -7,7 +7,10 @@
 e = x - x_d is taken in world axes at the object's root origin, position
 error p - p_d and orientation error log(R R_d^T) (READING-NOTES 5); the
 commanded world acceleration is then converted to Pinocchio's root-axes
-generalized acceleration, so that M_o a + N_o is exact.
+generalized acceleration, so that M_o a + N_o is exact. For a parts-matching
+object x goes on with the joint coordinates between parts (memo 2.1, (2)):
+their errors are plain differences q - q_d with gains of their own, and
+G, M_o, N_o and the drift span all of them (docs/parts.md).
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from coord_common.distribution import (
     weighted_pinv,
 )
 from coord_common.object_model import ObjectModel, root_acceleration_from_world, root_pose, root_world_velocity
-from coord_common.trajectory import SE3Trajectory, pose_error
+from coord_common.trajectory import JointTrajectory, SE3Trajectory, joint_trajectory_of, pose_error
 
 # (G, P, f, psi, F_Ic) -> F with G F = f: a split of f other than G_P^+ f.
 Distributor = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -42,8 +45,8 @@ def check_weights(P: np.ndarray, n: int) -> None:
 class CoordinatorOutput:
     psi: np.ndarray  # 6k desired contact accelerations (classical, world axes)
     f_s: np.ndarray  # 6k contact wrenches on the object (world axes, at grasp origins)
-    error: np.ndarray  # e (6): position, orientation
-    error_rate: np.ndarray  # ed (6)
+    error: np.ndarray  # e (6 + joints): position, orientation, joint coordinates
+    error_rate: np.ndarray  # ed (6 + joints)
     accel: np.ndarray  # a, root-axes generalized acceleration (nv)
     f_internal: np.ndarray  # F_Ic actually commanded (in null(G))
     f_not_internal: np.ndarray  # the part of the squeeze request dropped
@@ -60,27 +63,38 @@ class CoordinatorLaw:
         kv: np.ndarray,
         P: np.ndarray,
         squeeze_pairs: list[tuple[int, int, float]] | None = None,
+        joint_trajectory: JointTrajectory | None = None,
+        joint_kp: np.ndarray | None = None,
+        joint_kv: np.ndarray | None = None,
     ):
-        if model.nv != 6:
-            raise NotImplementedError(
-                "the coordinator tracks rigid objects (nv = 6); relative joints need joint targets"
-            )
+        nj = model.nj
+        if nj and (joint_trajectory is None or joint_trajectory.n != nj):
+            raise ValueError(f"the object has {nj} joint coordinates: give a joint trajectory of as many")
         self.model = model
         self.trajectory = trajectory
+        self.joint_trajectory = joint_trajectory if nj else None
         self.kp = np.asarray(kp, dtype=float)
         self.kv = np.asarray(kv, dtype=float)
+        self.joint_kp = np.broadcast_to(np.asarray(400.0 if joint_kp is None else joint_kp, dtype=float), (nj,))
+        self.joint_kv = np.broadcast_to(np.asarray(40.0 if joint_kv is None else joint_kv, dtype=float), (nj,))
         check_weights(P, 6 * model.k)
         self.P = P  # the configured weights of (30); a caller may pass others per step
         self.squeeze_pairs = list(squeeze_pairs or [])
 
     def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
-        """a (root axes) and the world-axes error e, ed at time t."""
+        """a (root axes, then the joints) and the error e, ed (world axes, then the joints) at time t."""
         p, R = root_pose(q)
         vel, omega = root_world_velocity(R, v)
         d = self.trajectory.sample(t)
         e, ed = pose_error(p, R, vel, omega, d)
         acc_w = np.concatenate([d.acceleration, d.angular_acceleration]) - self.kv * ed - self.kp * e
-        return root_acceleration_from_world(R, v, acc_w[:3], acc_w[3:]), e, ed
+        a = root_acceleration_from_world(R, v, acc_w[:3], acc_w[3:])
+        if self.joint_trajectory is None:
+            return a, e, ed
+        dj = self.joint_trajectory.sample(t)
+        ej, edj = q[7:] - dj.position, v[6:] - dj.velocity
+        aj = dj.acceleration - self.joint_kv * edj - self.joint_kp * ej
+        return np.concatenate([a, aj]), np.concatenate([e, ej]), np.concatenate([ed, edj])
 
     def internal_force_command(self, pair_scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """F_Ic from the configured squeezes, projected onto null(G) (36)-(39);
@@ -129,7 +143,8 @@ class CoordinatorLaw:
 
 def peak_inertial_force(trajectory: SE3Trajectory, mass: float, dt: float) -> float:
     """max_t m |xdd_d(t)| along the path: the feed-forward squeeze margin of
-    memo section 3.3, solution (3), so contacts stay in compression."""
+    memo section 3.3, solution (3), so contacts stay in compression (of the root's
+    path and the total mass, for a parts-matching object)."""
     n = int(np.ceil(trajectory.end_time / dt)) + 1
     return mass * max(np.linalg.norm(trajectory.sample(i * dt).acceleration) for i in range(n))
 
@@ -149,7 +164,7 @@ def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> C
     trajectory = SE3Trajectory.from_waypoints(scenario.waypoints)
     margin = 0.0
     if ctrl.squeeze_margin > 0.0:
-        mass = scenario.object.mass * ctrl.object_mass_scale
+        mass = scenario.object.total_mass * ctrl.object_mass_scale
         margin = ctrl.squeeze_margin * peak_inertial_force(trajectory, mass, scenario.dt)
     pairs = [
         (index[s.between[0]], index[s.between[1]], s.force + np.sign(s.force) * margin)
@@ -163,4 +178,7 @@ def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> C
         ctrl.kv,
         weight_matrix(ctrl.weights, names),
         pairs,
+        joint_trajectory_of(scenario.waypoints),
+        ctrl.joint_kp,
+        ctrl.joint_kv,
     )

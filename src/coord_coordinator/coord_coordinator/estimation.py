@@ -2,8 +2,11 @@
 plugs into (memo 3.4: the coordinator needs no access to the arms' states, only
 to the contact states they report).
 
-- `ContactEstimator`: the object's root state from the grasping arms' tool frames.
-- `ExternalOdometry`: an external estimate, e.g. motion capture on /object/odom.
+- `ContactEstimator`: the object's state from the grasping arms' tool frames: a
+  rigid object's root, or a parts-matching object's root and joint coordinates
+  (each from the relative pose of the grasps on its two parts) and xd as the
+  least-squares solution of v_cont = G^T xd (docs/parts.md).
+- `ExternalOdometry`: an external estimate of a rigid object, e.g. motion capture on /object/odom.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import pinocchio as pin
 
 from coord_common.object_model import (
     ObjectModel,
+    estimate_parts_state,
     estimate_root_state,
     root_configuration,
     root_velocity_from_world,
@@ -24,14 +28,20 @@ Contacts = dict[str, tuple[pin.SE3, np.ndarray]]  # arm -> (tool pose, world-axe
 class ContactEstimator:
     source = "contact_odom"
 
+    def __init__(self):
+        self._last_q: np.ndarray | None = None  # a joint's turn is taken nearest its last estimate
+
     def ready(self, ns: int) -> bool:
         return True
 
     def estimate(self, ns: int, contacts: Contacts, members: list[str], model: ObjectModel):
         """(q, v) of the object model from the members' contact states at stamp ns."""
-        return estimate_root_state(
-            [contacts[a][0] for a in members], [contacts[a][1] for a in members], model.grasp_placements()
-        )
+        poses, twists = [contacts[a][0] for a in members], [contacts[a][1] for a in members]
+        if model.nj == 0:
+            return estimate_root_state(poses, twists, model.grasp_placements())
+        q, v = estimate_parts_state(model, poses, twists, self._last_q)
+        self._last_q = q
+        return q, v
 
 
 class ExternalOdometry:
@@ -47,6 +57,8 @@ class ExternalOdometry:
         return ns in self._object
 
     def estimate(self, ns: int, contacts: Contacts, members: list[str], model: ObjectModel):
+        if model.nj:
+            raise ValueError("object_odom gives the root alone: an object with joints needs state_source contact_odom")
         X, tw = self._object.pop(ns)
         for old in [k for k in self._object if k < ns]:
             del self._object[old]
