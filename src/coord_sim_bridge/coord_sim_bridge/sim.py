@@ -7,8 +7,10 @@ Matched to the controller's Pinocchio models on purpose:
 - the default velocity motors disabled before torque control;
 - torques clipped to the real actuators' limits (URDF limits are not enforced)
   and never applied when non-finite.
-Grasps are JOINT_FIXED constraints between the tool frame and the grasp frame,
-whose frames PyBullet takes relative to each link's centre-of-mass frame.
+Grasps are JOINT_FIXED constraints between the tool frame and the grasp frame
+on its part's link, whose frames PyBullet takes relative to each link's
+centre-of-mass frame. A parts-matching object is one multibody: its root part
+the base, each other part a link on a passive joint (docs/parts.md).
 Collisions are off except between the object and the optional table.
 """
 
@@ -105,35 +107,93 @@ class PyBulletCell:
 
     # ------------------------------------------------------------------
     def _make_object(self) -> None:
+        """The object as one multibody: the root part is the base, every other part a
+        link on its joint (revolute, prismatic or fixed), in declaration order. Joints
+        are passive: default motors off, no damping or friction unless the scenario asks."""
         c, o = self.client, self.scenario.object
-        half = (o.size / 2.0).tolist()
-        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
-        visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.8, 0.5, 0.2, 1.0], physicsClientId=c)
-        # PyBullet's inertial frame must be principal: diagonalize the inertia.
-        evals, evecs = np.linalg.eigh(o.inertia)
-        if np.linalg.det(evecs) < 0:
-            evecs[:, 0] *= -1.0
-        self._obj_inertial = make_pose(o.com, evecs)  # CoM frame in the object frame
+        tree = o.tree
+        colours = [[0.8, 0.5, 0.2, 1.0], [0.2, 0.5, 0.8, 1.0], [0.3, 0.7, 0.3, 1.0], [0.7, 0.3, 0.6, 1.0]]
+        shapes, visuals, inertials, diagonals = [], [], [], []
+        for i, part in enumerate(tree.parts.values()):
+            half = (part.size / 2.0).tolist()
+            centre = np.asarray(part.center, dtype=float).tolist()
+            shapes.append(
+                p.createCollisionShape(p.GEOM_BOX, halfExtents=half, collisionFramePosition=centre, physicsClientId=c)
+            )
+            visuals.append(
+                p.createVisualShape(
+                    p.GEOM_BOX,
+                    halfExtents=half,
+                    visualFramePosition=centre,
+                    rgbaColor=colours[i % len(colours)],
+                    physicsClientId=c,
+                )
+            )
+            # PyBullet's inertial frame must be principal: diagonalize the inertia.
+            evals, evecs = np.linalg.eigh(part.inertia)
+            if np.linalg.det(evecs) < 0:
+                evecs[:, 0] *= -1.0
+            inertials.append(make_pose(part.com, evecs))  # CoM frame in the part frame
+            diagonals.append(evals)
+        self._obj_inertial = inertials[0]
+        links = list(tree.parts.values())[1:]
+        index = {name: i for i, name in enumerate(tree.parts)}  # PyBullet: -1 is the base, link i is part i + 1
+        kinds = {"revolute": p.JOINT_REVOLUTE, "prismatic": p.JOINT_PRISMATIC, "fixed": p.JOINT_FIXED}
+        for part in links:
+            if part.joint.type not in kinds:
+                raise ValueError(
+                    f"object.parts.{part.name}.joint.type: PyBullet has no {part.joint.type} joint "
+                    "(docs/parts.md: the helical case is checked in the ROS-free core)"
+                )
+        link_args = {}
+        if links:
+            link_args = dict(
+                linkMasses=[part.mass for part in links],
+                linkCollisionShapeIndices=shapes[1:],
+                linkVisualShapeIndices=visuals[1:],
+                linkPositions=[part.joint.origin.position.tolist() for part in links],
+                linkOrientations=[matrix_to_quat_xyzw(part.joint.origin.se3().rotation).tolist() for part in links],
+                linkInertialFramePositions=[X.translation.tolist() for X in inertials[1:]],
+                linkInertialFrameOrientations=[matrix_to_quat_xyzw(X.rotation).tolist() for X in inertials[1:]],
+                linkParentIndices=[index[part.joint.parent] for part in links],
+                linkJointTypes=[kinds[part.joint.type] for part in links],
+                linkJointAxis=[part.joint.unit_axis.tolist() for part in links],
+            )
         X0 = o.initial_pose.se3()
+        root = tree.parts[tree.root]
         self.object = p.createMultiBody(
-            baseMass=o.mass,
-            baseCollisionShapeIndex=shape,
-            baseVisualShapeIndex=visual,
+            baseMass=root.mass,
+            baseCollisionShapeIndex=shapes[0],
+            baseVisualShapeIndex=visuals[0],
             basePosition=X0.translation.tolist(),
             baseOrientation=matrix_to_quat_xyzw(X0.rotation).tolist(),
-            baseInertialFramePosition=o.com.tolist(),
-            baseInertialFrameOrientation=matrix_to_quat_xyzw(evecs).tolist(),
+            baseInertialFramePosition=root.com.tolist(),
+            baseInertialFrameOrientation=matrix_to_quat_xyzw(inertials[0].rotation).tolist(),
             physicsClientId=c,
+            **link_args,
         )
-        p.changeDynamics(
-            self.object,
-            -1,
-            localInertiaDiagonal=evals.tolist(),
-            linearDamping=0.0,
-            angularDamping=0.0,
-            physicsClientId=c,
-        )
-        p.setCollisionFilterGroupMask(self.object, -1, 0, 0, physicsClientId=c)
+        self.part_link = {name: i - 1 for name, i in index.items()}
+        self.object_joints = [self.part_link[tree.joint_part[j]] for j in tree.joint_names]  # moving ones, in x order
+        for i in self.part_link.values():
+            p.changeDynamics(
+                self.object,
+                i,
+                localInertiaDiagonal=diagonals[i + 1].tolist(),
+                linearDamping=0.0,
+                angularDamping=0.0,
+                physicsClientId=c,
+            )
+            p.setCollisionFilterGroupMask(self.object, i, 0, 0, physicsClientId=c)
+        for link, j in zip(self.object_joints, tree.joints):
+            dyn = {"jointDamping": j.damping}
+            if j.limits is not None:
+                dyn.update(jointLowerLimit=float(j.limits[0]), jointUpperLimit=float(j.limits[1]))
+            p.changeDynamics(self.object, link, physicsClientId=c, **dyn)
+            # The default velocity motor off; a Coulomb friction, if asked, as a motor holding zero speed.
+            p.setJointMotorControl2(
+                self.object, link, p.VELOCITY_CONTROL, targetVelocity=0.0, force=j.friction, physicsClientId=c
+            )
+            p.resetJointState(self.object, link, j.initial, 0.0, physicsClientId=c)
 
     def _make_table(self) -> None:
         c, t = self.client, self.scenario.table
@@ -142,7 +202,8 @@ class PyBulletCell:
         visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.5, 0.5, 0.5, 1.0], physicsClientId=c)
         self.table = p.createMultiBody(0.0, shape, visual, t.position.tolist(), physicsClientId=c)
         # The object and the table collide with each other and nothing else.
-        p.setCollisionFilterGroupMask(self.object, -1, 1, 1, physicsClientId=c)
+        for i in self.part_link.values():
+            p.setCollisionFilterGroupMask(self.object, i, 1, 1, physicsClientId=c)
         p.setCollisionFilterGroupMask(self.table, -1, 1, 1, physicsClientId=c)
 
     # ------------------------------------------------------------------ state
@@ -163,6 +224,28 @@ class PyBulletCell:
         v = np.asarray(lin) + cross3(w, X.translation - X_com.translation)
         return X, np.concatenate([v, w])
 
+    def object_joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity of each moving object joint, in x's order (empty for a rigid object)."""
+        if not self.object_joints:
+            return np.zeros(0), np.zeros(0)
+        st = p.getJointStates(self.object, self.object_joints, physicsClientId=self.client)
+        return np.array([s[0] for s in st]), np.array([s[1] for s in st])
+
+    def part_pose(self, part: str) -> pin.SE3:
+        """World pose of a part's frame (the root's is the object frame)."""
+        link = self.part_link[part]
+        if link < 0:
+            return self.object_state()[0]
+        ls = p.getLinkState(self.object, link, computeForwardKinematics=True, physicsClientId=self.client)
+        return _pose(ls[4], ls[5])
+
+    def part_poses(self) -> dict[str, pin.SE3]:
+        return {part: self.part_pose(part) for part in self.part_link}
+
+    def _grasp_link(self, arm: str) -> int:
+        o = self.scenario.object
+        return self.part_link[o.grasp_part(self.scenario.arms[arm].grasp)]
+
     def _link_com_pose(self, body: int, link: int, fresh: bool = True) -> pin.SE3:
         """CoM frame of a link. `fresh=False` reads the state of the last step
         (cheaper; only wrong right after a joint reset)."""
@@ -180,8 +263,9 @@ class PyBulletCell:
     # ------------------------------------------------------------------ grasps
     def grasp_offset(self, arm: str) -> tuple[float, float]:
         """Distance (m) and angle (rad) from the arm's tool frame to its grasp frame."""
-        X_obj, _ = self.object_state()
-        X_grasp = X_obj * self.scenario.object.grasps[self.scenario.arms[arm].grasp].se3()
+        o = self.scenario.object
+        g = self.scenario.arms[arm].grasp
+        X_grasp = self.part_pose(o.grasp_part(g)) * o.grasps[g].se3()
         d = X_grasp.inverse() * self.tool_pose(arm)
         return float(np.linalg.norm(d.translation)), float(np.linalg.norm(pin.log3(d.rotation)))
 
@@ -194,13 +278,14 @@ class PyBulletCell:
         if a["constraint"] is not None:
             return
         X_tool = self.tool_pose(arm)
+        link = self._grasp_link(arm)
         parent = self._link_com_pose(a["body"], a["tool_link"]).inverse() * X_tool
-        child = self._link_com_pose(self.object, -1).inverse() * X_tool
+        child = self._link_com_pose(self.object, link).inverse() * X_tool
         cid = p.createConstraint(
             a["body"],
             a["tool_link"],
             self.object,
-            -1,
+            link,
             p.JOINT_FIXED,
             [0, 0, 0],
             parent.translation.tolist(),
