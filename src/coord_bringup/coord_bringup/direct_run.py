@@ -25,6 +25,7 @@ from coord_bringup.sequence import Sequence
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, Scenario
 from coord_common.modes import OUT
+from coord_common.object_model import state_to_world
 from coord_common.scenario_checks import load_checked_scenario
 from coord_common.se3 import wire_roundtrip
 from coord_common.stamps import StepClock, seconds
@@ -57,6 +58,7 @@ class DirectGraph:
                 law.trajectory = law.trajectory.moved(np.asarray(initial_offset, dtype=float))
             self.evaluator.traj = self.coordinator.law.trajectory
         self.capacity_every = max(1, int(round(scn.distribution.capacity_period_s / scn.dt)))
+        self.has_joints = bool(scn.object.joint_names)
         self.k = 0
         self._states = 0
         self._group_version = -1
@@ -131,6 +133,8 @@ class DirectGraph:
         ns = self.clock.stamp(k)
         X, tw = self.cell.object_state()
         self.evaluator.add_truth(ns, wire_roundtrip(X), tw)
+        if self.has_joints:  # as /object/joint_states_truth carries them
+            self.evaluator.add_object_joints(ns, *self.cell.object_joint_state())
         for a in self.names:
             self.evaluator.add_grasp_wrench(ns, a, self.cell.grasp_wrench(a))
 
@@ -168,6 +172,8 @@ class DirectGraph:
                 if res is not None:
                     results[a] = res
             self.evaluator.add_internal_force(ns, fi)
+            if self.has_joints:  # as /coordinator/object_estimate carries it
+                self.evaluator.add_object_estimate(ns, *state_to_world(*self.coordinator.last_estimate[1:]))
         # The sequencer acts on /clock of this step: its calls land while the step is
         # under way, and take effect from the next stamp on.
         self._play_schedule(seconds(ns))

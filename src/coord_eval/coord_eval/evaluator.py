@@ -5,6 +5,10 @@ row per step out, each measured wrench aligned with the command that produced it
 A wrench measured at t_k was produced by the torques applied over [t_{k-1}, t_k],
 which used the coordinator's output stamped t_{k-2} (docs/timing.md): with the
 graph's one-step command delay the lag is 2 steps.
+
+A parts-matching object adds its joints' truth (`add_object_joints`) and the
+coordinator's estimate of x (`add_object_estimate`), which is compared with the
+truth of the same stamp: the estimate at t_k comes from the contact states at t_k.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from coord_common.config import Scenario
 from coord_common.modes import COOPERATIVE
 from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
 from coord_common.stamps import StepClock, seconds
-from coord_common.trajectory import SE3Trajectory
+from coord_common.trajectory import SE3Trajectory, joint_trajectory_of
 from coord_eval.report import RunLog, evaluate_sample
 
 COMMAND_LAG_STEPS = 2
@@ -47,12 +51,46 @@ class Evaluator:
         self.attached = {a: scenario.arms[a].grasped for a in self.names}
         self._effort: dict[str, np.ndarray] = {}
         self._steps: dict[int, float] = {}
+        # A parts-matching object: its joints' truth, and the coordinator's estimate of x against the truth.
+        self.joint_names = scenario.object.joint_names
+        self.joint_traj = joint_trajectory_of(scenario.waypoints)
+        self._joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._estimates: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._truth_world: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.estimate_rows: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, x error, xd error)
 
     # ------------------------------------------------------------------ inputs
     def add_truth(self, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
         """The object's pose and world-axes twist at stamp ns, from the simulator."""
         self.latest_truth_ns = max(self.latest_truth_ns, ns)
         self._odom[ns] = (X, twist)
+
+    def add_object_joints(self, ns: int, q: np.ndarray, v: np.ndarray) -> None:
+        """A parts-matching object's joint positions and velocities at stamp ns, in x's
+        order, from the simulator (evaluation only)."""
+        if len(q) != len(self.joint_names) or len(v) != len(self.joint_names):
+            raise ValueError(f"object joints: {len(q)} positions, {len(v)} velocities for {len(self.joint_names)}")
+        self._joints[ns] = (np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+
+    def add_object_estimate(self, ns: int, position: np.ndarray, velocity: np.ndarray) -> None:
+        """The coordinator's estimate of x and xd at stamp ns, as `state_to_world` gives it."""
+        self._estimates[ns] = (np.asarray(position, dtype=float), np.asarray(velocity, dtype=float))
+        self._match_estimates()
+
+    def _match_estimates(self) -> None:
+        for ns in sorted(self._estimates.keys() & self._truth_world.keys()):
+            (xe, ve), (xt, vt) = self._estimates.pop(ns), self._truth_world.pop(ns)
+            dx = np.concatenate([xe[:3] - xt[:3], pin.log3(pin.exp3(xe[3:6]) @ pin.exp3(xt[3:6]).T), xe[6:] - xt[6:]])
+            self.estimate_rows.append((seconds(ns), dx, ve - vt))
+        # Both come in stamp order: an older one left unmatched never will be.
+        if self._estimates:
+            newest = max(self._estimates)
+            for old in [k for k in self._truth_world if k < newest]:
+                del self._truth_world[old]
+        if self._truth_world:
+            newest = max(self._truth_world)
+            for old in [k for k in self._estimates if k < newest]:
+                del self._estimates[old]
 
     def add_grasp_wrench(self, ns: int, arm: str, wrench: np.ndarray) -> None:
         """The wrench arm's grasp applies to the object at stamp ns (measured)."""
@@ -111,7 +149,7 @@ class Evaluator:
         """Evaluate, in stamp order, every truth sample whose wrenches and command
         have all arrived (topics from different processes arrive in any order)."""
         for ns in sorted(self._odom):
-            if len(self._wrench.get(ns, {})) < self.k:
+            if len(self._wrench.get(ns, {})) < self.k or (self.joint_names and ns not in self._joints):
                 break
             cmd_ns = ns - self.lag_ns
             if cmd_ns >= 0 and self.members_at(cmd_ns) and self._command_for(ns) is None:
@@ -128,15 +166,26 @@ class Evaluator:
 
     def _evaluate(self, ns: int, odom, w: dict, fs, cmd_ns: int) -> None:
         self.last_ns = ns
+        X, tw = odom
+        q = root_configuration(X.translation, X.rotation)
+        v = root_velocity_from_world(X.rotation, tw[:3], tw[3:])
+        qj = vj = None
+        if self.joint_names:
+            qj, vj = self._joints.pop(ns)
+            q, v = np.concatenate([q, qj]), np.concatenate([v, vj])
+            self._truth_world[ns] = (
+                np.concatenate([X.translation, pin.log3(X.rotation), qj]),
+                np.concatenate([tw, vj]),
+            )
+            self._match_estimates()
+            for old in [k for k in self._joints if k < ns]:
+                del self._joints[old]
         if fs is None:
             if cmd_ns < 0 or self.members_at(cmd_ns):
                 return  # the first steps, before any command
             fs = {a: np.zeros(6) for a in self.names}  # no group: nothing commanded
-        X, tw = odom
         W = np.concatenate([w[a] for a in self.names])
-        self.truth.update(
-            root_configuration(X.translation, X.rotation), root_velocity_from_world(X.rotation, tw[:3], tw[3:])
-        )
+        self.truth.update(q, v)
         F_cmd = np.concatenate([fs[a] for a in self.names])
         fi = self._fi.get(cmd_ns, self._fi_last)
         self._fi_last = fi
@@ -153,6 +202,8 @@ class Evaluator:
             fi,
             attached=attached,
             torque_step=self._steps.pop(ns, np.nan),
+            joint_pos=qj,
+            joint_des=None if self.joint_traj is None else self.joint_traj.sample(t).position,
         )
         for old in [k for k in self._steps if k < ns]:
             del self._steps[old]

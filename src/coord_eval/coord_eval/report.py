@@ -31,6 +31,8 @@ class RunLog:
     quasi_static: list = field(default_factory=list)  # desired acceleration ~ 0
     torque_margin: list = field(default_factory=list)  # min over joints of 1 - |tau|/tau_max, when known
     torque_step: list = field(default_factory=list)  # max over arms and joints of |tau_k - tau_k-1|, when known
+    joint_pos: list = field(default_factory=list)  # object joint coordinates, truth (one per moving joint)
+    joint_des: list = field(default_factory=list)  # their targets x_d(t)
 
     def append(
         self,
@@ -46,6 +48,8 @@ class RunLog:
         torque_margin=np.nan,
         torque_step=np.nan,
         friction_ratio=None,
+        joint_pos=None,
+        joint_des=None,
     ) -> None:
         self.t.append(t)
         self.pos_err.append(pos_err)
@@ -59,6 +63,8 @@ class RunLog:
         self.torque_margin.append(torque_margin)
         self.torque_step.append(torque_step)
         self.friction_ratio.append(np.full(len(normal_force), np.nan) if friction_ratio is None else friction_ratio)
+        self.joint_pos.append(np.zeros(0) if joint_pos is None else joint_pos)
+        self.joint_des.append(np.zeros(0) if joint_des is None else joint_des)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
@@ -79,11 +85,14 @@ def evaluate_sample(
     torque_margin: float = np.nan,
     attached: np.ndarray | None = None,
     torque_step: float = np.nan,
+    joint_pos: np.ndarray | None = None,
+    joint_des: np.ndarray | None = None,
 ) -> None:
     """One row: `truth` is the object model already updated to the simulator's
     state X; `desired` the trajectory sample at t; W the measured and F_cmd the
     commanded contact wrenches (6k, on the object, grasp origins, world axes).
-    `attached` (k bools) restricts null(G) to the grasps that hold the object."""
+    `attached` (k bools) restricts null(G) to the grasps that hold the object.
+    `joint_pos`, `joint_des`: a parts-matching object's joint coordinates, truth and target."""
     G = truth.grasp_map()
     if attached is not None and not np.all(attached):
         cols = np.repeat(np.asarray(attached, dtype=bool), 6)
@@ -121,6 +130,8 @@ def evaluate_sample(
         torque_margin,
         torque_step,
         friction,
+        joint_pos,
+        joint_des,
     )
 
 
@@ -161,7 +172,7 @@ def summarize(
     # The first steps are left out: the constraint solver settles there (seen: 0.011 at t = dt).
     qs = A["quasi_static"].astype(bool) & (A["t"] > 10 * scenario.dt)
     # Only where the arms carry the object (not resting on a table, not between grasps).
-    weight = scenario.object.mass * np.linalg.norm(scenario.gravity)
+    weight = scenario.object.total_mass * np.linalg.norm(scenario.gravity)
     for key in ("wrench_cmd", "wrench_meas"):
         qs &= sum(A[key][:, 6 * i : 6 * i + 3] @ up for i in range(k)) > 0.5 * weight
     if qs.any():
@@ -208,8 +219,38 @@ def summarize(
         "torque_limit_margin_min": float(np.nanmin(margin)) if np.isfinite(margin).any() else None,
         "samples": n,
     }
+    names = scenario.object.joint_names
+    if names:  # per object joint, in its own unit (rad or m)
+        ej = A["joint_pos"] - A["joint_des"]
+        report["joint_error_rms"] = {j: float(np.sqrt(np.mean(ej[:, i] ** 2))) for i, j in enumerate(names)}
+        report["joint_error_max"] = {j: float(np.abs(ej[:, i]).max()) for i, j in enumerate(names)}
+        report["joint_units"] = dict(zip(names, joint_units(scenario)))
     report.update(extra or {})
     return report
+
+
+def joint_units(scenario: Scenario) -> list[str]:
+    return [j.unit for j in scenario.object.tree.joints]
+
+
+def estimate_metrics(scenario: Scenario, rows: list[tuple[float, np.ndarray, np.ndarray]]) -> dict:
+    """The coordinator's estimate of x and xd against the simulator's, per stamp:
+    rows of (t, x error, xd error), each world-axes [position, orientation, joints]."""
+    names = scenario.object.joint_names
+    if not rows:
+        return {"estimate_samples": 0}
+    ex = np.array([r[1] for r in rows])
+    ev = np.array([r[2] for r in rows])
+    ep, er = np.linalg.norm(ex[:, :3], axis=1), np.linalg.norm(ex[:, 3:6], axis=1)
+    return {
+        "estimate_samples": len(rows),
+        "estimate_rms_position_error_m": float(np.sqrt(np.mean(ep**2))),
+        "estimate_rms_orientation_error_rad": float(np.sqrt(np.mean(er**2))),
+        "estimate_joint_error_rms": {j: float(np.sqrt(np.mean(ex[:, 6 + i] ** 2))) for i, j in enumerate(names)},
+        "estimate_rms_velocity_error_m_s": float(np.sqrt(np.mean(np.sum(ev[:, :3] ** 2, axis=1)))),
+        "estimate_rms_angular_velocity_error_rad_s": float(np.sqrt(np.mean(np.sum(ev[:, 3:6] ** 2, axis=1)))),
+        "estimate_joint_rate_error_rms": {j: float(np.sqrt(np.mean(ev[:, 6 + i] ** 2))) for i, j in enumerate(names)},
+    }
 
 
 def switch_metrics(log: RunLog, switches: list[dict], window_s: float, settle_s: float, bound_Nm: float) -> dict:
@@ -273,6 +314,8 @@ def build_report(
             "joint_torque_peak_fraction": sim.get("joint_torque_peak_fraction"),
         },
     )
+    if scenario.object.joint_names:
+        report.update(estimate_metrics(scenario, evaluator.estimate_rows))
     if scenario.schedule:
         modes = scenario.modes
         report.update(
@@ -308,6 +351,9 @@ def write_outputs(out_dir: str, log: RunLog, report: dict, scenario: Scenario) -
     for i in range(k):
         rows += [A["wrench_meas"][:, 6 * i : 6 * i + 6], A["wrench_cmd"][:, 6 * i : 6 * i + 6]]
     rows += [squeeze_magnitude(A["internal_meas"], k)[:, None], squeeze_magnitude(A["internal_cmd"], k)[:, None]]
+    for i, j in enumerate(scenario.object.joint_names):  # object joints: truth and target
+        cols += [f"{j}_q", f"{j}_q_des"]
+        rows += [A["joint_pos"][:, i : i + 1], A["joint_des"][:, i : i + 1]]
     np.savetxt(
         os.path.join(out_dir, "timeseries.csv"), np.hstack(rows), delimiter=",", header=",".join(cols), comments=""
     )
@@ -355,7 +401,9 @@ def plot_tracking(path: str, A: dict, scenario: Scenario, report: dict) -> None:
 
     names = scenario.arm_names
     k = len(names)
-    fig, ax = plt.subplots(2 + k, 1, figsize=(10, 3.0 * (2 + k)), sharex=True)
+    joints = scenario.object.joint_names
+    extra = 1 if joints else 0
+    fig, ax = plt.subplots(2 + extra + k, 1, figsize=(10, 3.0 * (2 + extra + k)), sharex=True)
     t = A["t"]
     for j, c in enumerate("xyz"):
         ax[0].plot(t, A["pos_err"][:, j] * 1e3, label=f"e_{c}")
@@ -379,11 +427,19 @@ def plot_tracking(path: str, A: dict, scenario: Scenario, report: dict) -> None:
             va="top",
             ha="right",
         )
+    if joints:  # the joint coordinates against their targets: degrees and millimetres
+        for i, (j, unit) in enumerate(zip(joints, joint_units(scenario))):
+            scale, shown = (180.0 / np.pi, "deg") if unit == "rad" else (1e3, "mm")
+            rms = report.get("joint_error_rms", {}).get(j, float("nan")) * scale
+            line = ax[2].plot(t, A["joint_pos"][:, i] * scale, label=f"{j} [{shown}] (RMS error {rms:.3g})")[0]
+            ax[2].plot(t, A["joint_des"][:, i] * scale, "--", color=line.get_color(), label=f"{j} target")
+        ax[2].set_ylabel("object joints [deg, mm]")
     for i, a in enumerate(names):
+        r = 2 + extra + i
         for j, c in enumerate("xyz"):
-            line = ax[2 + i].plot(t, A["wrench_meas"][:, 6 * i + j], label=f"f_{c} measured")[0]
-            ax[2 + i].plot(t, A["wrench_cmd"][:, 6 * i + j], "--", color=line.get_color(), label=f"f_{c} commanded")
-        ax[2 + i].set_ylabel(f"{a} grasp force [N]")
+            line = ax[r].plot(t, A["wrench_meas"][:, 6 * i + j], label=f"f_{c} measured")[0]
+            ax[r].plot(t, A["wrench_cmd"][:, 6 * i + j], "--", color=line.get_color(), label=f"f_{c} commanded")
+        ax[r].set_ylabel(f"{a} grasp force [N]")
     for x in ax:
         x.grid(True, alpha=0.3)
         x.legend(loc="upper right", fontsize=7, ncol=3)
