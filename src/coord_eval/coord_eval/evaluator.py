@@ -74,6 +74,8 @@ class Evaluator:
 
     def add_object_estimate(self, ns: int, position: np.ndarray, velocity: np.ndarray) -> None:
         """The coordinator's estimate of x and xd at stamp ns, as `state_to_world` gives it."""
+        if ns >= self.final_ns:  # the graph computes one from the final state, the direct runner does not
+            return
         self._estimates[ns] = (np.asarray(position, dtype=float), np.asarray(velocity, dtype=float))
         self._match_estimates()
 
