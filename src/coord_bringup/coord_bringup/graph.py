@@ -39,6 +39,7 @@ def node_parameters(
                 "timing": timing,
                 "publish_truth": publish_truth,
                 "wait_for_subscribers": (["/object/odom_truth"] if wait_for_recorder else [])
+                + (["/object/joint_states_truth"] if wait_for_recorder and scn.object.joint_names else [])
                 + (["/clock"] if scn.schedule else [])
                 or [""],
             }

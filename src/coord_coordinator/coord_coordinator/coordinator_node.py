@@ -19,17 +19,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 
 from coord_common.arm_model import order_joint_state
+from coord_common.object_model import state_to_world
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_ros.params import declare_scenario, declare_validated
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
+    OBJECT_ESTIMATE,
     STATE_QOS,
     WORLD_FRAME,
     group_to_msg,
     msg_to_pose,
     msg_to_vec6,
+    object_estimate_names,
     set_stamp,
     stamp_ns,
     topic,
@@ -77,6 +80,12 @@ class CoordinatorNode(Node):
             self.create_subscription(Odometry, "/object/odom", self._on_object, CONTROL_QOS)
         self.err_pub = self.create_publisher(TwistStamped, "/coordinator/error", CONTROL_QOS)
         self.fi_pub = self.create_publisher(Float64MultiArray, "/coordinator/internal_force", CONTROL_QOS)
+        self.estimate_pub = None  # a parts-matching object: x and xd as estimated, for the report
+        if scn.object.joint_names:
+            self.estimate_pub = self.create_publisher(JointState, OBJECT_ESTIMATE, CONTROL_QOS)
+            self._estimate = JointState()
+            self._estimate.header.frame_id = WORLD_FRAME
+            self._estimate.name = object_estimate_names(scn.object.joint_names)
         self._psi, self._fs, self._err, self._fi = AccelStamped(), WrenchStamped(), TwistStamped(), Float64MultiArray()
         for m in (self._psi, self._fs, self._err):
             m.header.frame_id = WORLD_FRAME
@@ -178,6 +187,11 @@ class CoordinatorNode(Node):
             fi[6 * j : 6 * j + 6] = out.f_internal[6 * i : 6 * i + 6]
         self._fi.data = fi.tolist()
         self.fi_pub.publish(self._fi)
+        if self.estimate_pub is not None:
+            position, velocity = state_to_world(*self.core.last_estimate[1:])
+            set_stamp(self._estimate.header.stamp, ns)
+            self._estimate.position, self._estimate.velocity = position.tolist(), velocity.tolist()
+            self.estimate_pub.publish(self._estimate)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,6 +25,8 @@ from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
+    OBJECT_ESTIMATE,
+    OBJECT_JOINTS_TRUTH,
     STATE_QOS,
     msg_to_group,
     msg_to_pose,
@@ -66,6 +68,10 @@ class RecorderNode(Node):
         self._inputs.append(
             self.create_subscription(Float64MultiArray, "/coordinator/internal_force", self._on_fi, CONTROL_QOS)
         )
+        self.has_joints = bool(scn.object.joint_names)
+        self._joints_sub = None
+        if self.has_joints:  # a parts-matching object: the coordinator's estimate, compared with the truth
+            self._inputs.append(self.create_subscription(JointState, OBJECT_ESTIMATE, self._on_estimate, CONTROL_QOS))
         self._ready_timer = self.create_timer(0.02, self._subscribe_truth_when_ready)
         self.create_subscription(DiagnosticArray, "/sim/diagnostics", self._on_diag, LATCHED_QOS)
         # Mode switching: group membership by stamp, the gripper, each arm's mode, torque steps.
@@ -138,6 +144,10 @@ class RecorderNode(Node):
         """Only once the coordinator's outputs are matched, so no early command is
         lost (runs stay comparable sample for sample)."""
         if self._odom_sub is None and all(sub.get_publisher_count() >= 1 for sub in self._inputs):
+            if self.has_joints:  # before the odometry: the bridge waits for both
+                self._joints_sub = self.create_subscription(
+                    JointState, OBJECT_JOINTS_TRUTH, self._on_object_joints, CONTROL_QOS
+                )
             self._odom_sub = self.create_subscription(Odometry, "/object/odom_truth", self._on_odom, CONTROL_QOS)
             self._ready_timer.cancel()
 
@@ -146,6 +156,22 @@ class RecorderNode(Node):
         tw = msg_to_vec6(m.twist.twist.linear, m.twist.twist.angular)
         self.eval.add_truth(stamp_ns(m.header.stamp), X, tw)
         self._drain()
+
+    def _on_object_joints(self, m: JointState) -> None:
+        try:
+            self.eval.add_object_joints(stamp_ns(m.header.stamp), np.asarray(m.position), np.asarray(m.velocity))
+        except ValueError as exc:
+            self.rejections.reject(OBJECT_JOINTS_TRUTH, exc)
+            return
+        self._drain()
+
+    def _on_estimate(self, m: JointState) -> None:
+        n = 6 + len(self.scenario.object.joint_names)
+        if len(m.position) != n or len(m.velocity) != n:
+            got = f"{len(m.position)} positions, {len(m.velocity)} velocities"
+            self.rejections.reject(OBJECT_ESTIMATE, f"{got} for {n}")
+            return
+        self.eval.add_object_estimate(stamp_ns(m.header.stamp), np.asarray(m.position), np.asarray(m.velocity))
 
     def _on_wrench(self, arm: str, m: WrenchStamped) -> None:
         self.eval.add_grasp_wrench(stamp_ns(m.header.stamp), arm, msg_to_vec6(m.wrench.force, m.wrench.torque))

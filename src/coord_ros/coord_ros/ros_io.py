@@ -9,6 +9,8 @@ Topics (per arm namespace /<arm>; REP 103 frames, SI units):
   /<arm>/grasp                       std_srvs/SetBool             bridge service
   /<arm>/grasp_wrench_truth          geometry_msgs/WrenchStamped  bridge, evaluation only
   /object/odom_truth                 nav_msgs/Odometry            bridge, evaluation only
+  /object/joint_states_truth         sensor_msgs/JointState       bridge, evaluation only: object joints
+  /coordinator/object_estimate       sensor_msgs/JointState       coordinator: its x, xd (objects with joints)
   /object/odom                       nav_msgs/Odometry            optional external estimate
   /coordinator/error                 geometry_msgs/TwistStamped   coordinator diagnostics
   /coordinator/internal_force        std_msgs/Float64MultiArray   F_Ic commanded (6k)
@@ -31,6 +33,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from coord_common.se3 import pose_from_wire, pose_to_wire
 
 WORLD_FRAME = "world"
+OBJECT_JOINTS_TRUTH = "/object/joint_states_truth"  # a parts-matching object's joints, from the simulator
+OBJECT_ESTIMATE = "/coordinator/object_estimate"  # the coordinator's x and xd (state_to_world's form)
 
 # Reliable, and deep enough that a subscriber lagging under load (the recorder on
 # 2 busy cores) loses nothing: with depth 10 it sometimes dropped a sample.
@@ -133,3 +137,9 @@ def msg_to_group(msg) -> tuple[int, dict[str, dict]]:
             "note": kv.get("note", ""),
         }
     return stamp_ns(msg.header.stamp), out
+
+
+def object_estimate_names(joint_names: list[str]) -> list[str]:
+    """The entries of /coordinator/object_estimate: the root's world position and rotation
+    vector (coord_common.object_model.state_to_world), then each object joint."""
+    return ["x", "y", "z", "rx", "ry", "rz", *joint_names]

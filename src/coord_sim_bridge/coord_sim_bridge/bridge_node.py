@@ -31,6 +31,7 @@ from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
+    OBJECT_JOINTS_TRUTH,
     WORLD_FRAME,
     odom_fill,
     set_stamp,
@@ -98,6 +99,13 @@ class SimBridgeNode(Node):
             m.name = list(self.joint_names[a])
             self._js_msgs[a] = m
         self.odom_pub = self.create_publisher(Odometry, "/object/odom_truth", CONTROL_QOS)
+        # A parts-matching object: each moving joint's position and velocity (evaluation only).
+        self.object_joint_names = list(scn.object.joint_names)
+        self.joints_pub = None
+        if self.object_joint_names:
+            self.joints_pub = self.create_publisher(JointState, OBJECT_JOINTS_TRUTH, CONTROL_QOS)
+            self._joints_msg = JointState()
+            self._joints_msg.name = self.object_joint_names
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/sim/diagnostics", LATCHED_QOS)
         self._odom = Odometry()
@@ -191,6 +199,11 @@ class SimBridgeNode(Node):
             X, tw = self.cell.object_state()
             odom_fill(self._odom, ns, "object", X, tw)
             self.odom_pub.publish(self._odom)
+            if self.joints_pub is not None:
+                q, v = self.cell.object_joint_state()
+                set_stamp(self._joints_msg.header.stamp, ns)
+                self._joints_msg.position, self._joints_msg.velocity = q.tolist(), v.tolist()
+                self.joints_pub.publish(self._joints_msg)
             set_stamp(self._wrench.header.stamp, ns)
             for a in self.names:
                 vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
