@@ -1,5 +1,6 @@
 """The decentralized split (40)-(44) reproduces the centralized law (17) with
-M_h, N_h of (15)-(16): for random states of 2 and 3 arms, 6 and 7 joints."""
+M_h, N_h of (15)-(16): for random states of 2 and 3 arms, 6 and 7 joints (objects
+with joints between parts: tests/test_parts.py)."""
 
 from __future__ import annotations
 
@@ -20,6 +21,24 @@ from coord_coordinator.coordinator_law import CoordinatorLaw
 
 ROBOTS = load_robots(os.path.join(REPO, "config", "robots", "robots.yaml"))
 GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def random_arms(rng, robot: str, k: int, damping: float = 1e-6):
+    """k arms of one robot at random bases and states, with random posture targets."""
+    arms, postures = [], []
+    for i in range(k):
+        spec = ArmSpec(
+            f"arm{i}",
+            ROBOTS[robot],
+            PoseSpec(rng.uniform(-1, 1, 3), rng.uniform(-np.pi, np.pi, 3)),
+            f"g{i}",
+            np.zeros(len(ROBOTS[robot].torque_limits)),
+        )
+        arm = ArmModel(spec, GRAVITY)
+        arm.update(pin.randomConfiguration(arm.model), rng.normal(size=arm.n))
+        arms.append(arm)
+        postures.append(PostureGains(rng.normal(size=arm.n), 25.0, 10.0, damping))
+    return arms, postures
 
 
 def random_setup(rng, robot: str, k: int, damping: float = 1e-6):
