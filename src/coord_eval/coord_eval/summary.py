@@ -23,6 +23,19 @@ def summary_lines(r: dict, path: str) -> list[str]:
         f"missed steps {r['missed_steps']}",
         f"  cycle time         median {r['cycle_time_us']['median']:.0f} us, p99 {r['cycle_time_us']['p99']:.0f} us",
     ]
+    for j, unit in (r.get("joint_units") or {}).items():  # a parts-matching object's joints
+        scale, shown = 1e3, ("mrad" if unit == "rad" else "mm")
+        lines.append(
+            f"  joint {j:<12} RMS {r['joint_error_rms'][j] * scale:.4f} {shown}, "
+            f"max {r['joint_error_max'][j] * scale:.4f} {shown}; estimate RMS "
+            f"{r['estimate_joint_error_rms'][j] * scale:.5f} {shown}"
+        )
+    if r.get("estimate_samples"):
+        lines.append(
+            f"  estimate of x      root RMS {r['estimate_rms_position_error_m'] * 1e3:.5f} mm, "
+            f"{r['estimate_rms_orientation_error_rad'] * 1e3:.5f} mrad "
+            f"(against PyBullet, {r['estimate_samples']} steps)"
+        )
     if r.get("mode_switches") is not None:
         lines.append(
             f"  mode switches      {len(r['mode_switches'])}; object deviation within 0.5 s after a switch "
