@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
 from coord_common.arm_model import order_joint_state
+from coord_common.object_model import state_to_world
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder
@@ -36,6 +37,7 @@ from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
+    OBJECT_ESTIMATE,
     STATE_QOS,
     STATE_SUB_QOS,
     WORLD_FRAME,
@@ -44,6 +46,7 @@ from coord_ros.ros_io import (
     group_to_msg,
     msg_to_pose,
     msg_to_vec6,
+    object_estimate_names,
     set_stamp,
     stamp_ns,
     topic,
@@ -134,7 +137,12 @@ class CoordinatorNode(Node):
         self._rec_command = {a: rec.channel(topic(a, "command"), JointState, CONTROL_QOS) for a in self.names}
         self._rec_fi = rec.channel("coordinator/internal_force", JointState, CONTROL_QOS)
         self._rec_err = rec.channel("coordinator/error", TwistStamped, CONTROL_QOS)
-
+        self.estimate_pub = None  # a parts-matching object: x and xd as estimated, for the report
+        if scn.object.joint_names:
+            names = object_estimate_names(scn.object.joint_names)
+            self.estimate_pub = self.create_publisher(JointState, OBJECT_ESTIMATE, CONTROL_QOS)
+            self._estimate = JointStateEncoder(WORLD_FRAME, names, len(names), len(names))
+            self._rec_estimate = rec.channel(OBJECT_ESTIMATE, JointState, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
     def _on_contact(self, arm: str, data: bytes) -> None:
@@ -233,9 +241,16 @@ class CoordinatorNode(Node):
         vec6_to_msg(out.error, self._err.twist.linear, self._err.twist.angular)
         rec.record_raw(self._rec_fi, fi_data, ns)
         rec.record(self._rec_err, self._err)
+        estimate = None
+        if self.estimate_pub is not None:
+            position, velocity = state_to_world(*self.core.last_estimate[1:])
+            estimate = self._estimate.encode(ns, position, velocity)
+            rec.record_raw(self._rec_estimate, estimate, ns)
         if live:
             self.fi_pub.publish(fi_data)
             self.err_pub.publish(self._err)
+            if estimate is not None:
+                self.estimate_pub.publish(estimate)
 
 
     def destroy_node(self):

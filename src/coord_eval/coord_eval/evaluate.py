@@ -73,6 +73,8 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
         "/coordinator/internal_force": "fi",
         "/coordinator/group": "group",
         "/sequencer/events": "events",
+        "/object/joint_states_truth": "joints",
+        "/coordinator/object_estimate": "estimate",
     }
     for a in names:
         wanted[f"/{a}/grasp_wrench_truth"] = ("wrench", a)
@@ -80,7 +82,9 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
         wanted[f"/{a}/grasp_state"] = ("grasp", a)
         wanted[f"/{a}/mode"] = ("mode", a)
         wanted[f"/{a}/joint_states"] = ("effort", a)
-    raw = {t for t, w in wanted.items() if isinstance(w, tuple) and w[0] in ("command", "effort")}
+    as_bytes = ("command", "effort", "joints", "estimate")  # JointStates: decoded here, not by rclpy
+    raw = {t for t, w in wanted.items() if (w[0] if isinstance(w, tuple) else w) in as_bytes}
+    object_decoders = {"joints": JointStateDecoder(), "estimate": JointStateDecoder()}
     switches, events, modes = [], [], {}
     last_stamp = None
     for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw):
@@ -113,6 +117,12 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
                 switches.append({"time": stamp * 1e-9, "arm": arm, "from": before, "to": msg.data})
         elif kind == "events":
             events.extend(_events(msg))
+        elif kind == "joints":
+            _, _, _, q, v, _ = object_decoders[kind].decode(msg)
+            ev.add_object_joints(stamp, q, v)
+        elif kind == "estimate":
+            _, _, _, x, xd, _ = object_decoders[kind].decode(msg)
+            ev.add_object_estimate(stamp, x, xd)
     ev.drain()
     report = build_report(scenario, ev, runner, _sim_stats(out_dir, ev), switches, events)
     report["recording"] = {

@@ -8,8 +8,13 @@ its arm's namespace <arm>). REP 103 frames, SI units:
   <arm>/command                     sensor_msgs/JointState       coordinator -> arm module (COMMAND)
   <arm>/capacity                    geometry_msgs/WrenchStamped  arm module -> coordinator, decimated
   <arm>/grasp                       std_srvs/SetBool             bridge service (the gripper)
+  <arm>/grasp_wrench_truth          geometry_msgs/WrenchStamped  bridge, evaluation only (recorded every step)
+  object/odom_truth                 nav_msgs/Odometry            bridge, evaluation only (recorded every step)
+  object/joint_states_truth         sensor_msgs/JointState       bridge, evaluation only: object joints
+  coordinator/object_estimate       sensor_msgs/JointState       coordinator: its x, xd (objects with joints)
   object/odom                       nav_msgs/Odometry            optional external estimate
   coordinator/error                 geometry_msgs/TwistStamped   coordinator diagnostics, decimated
+  coordinator/internal_force        sensor_msgs/JointState       F_Ic commanded, 6 per arm, decimated
   /clock                            rosgraph_msgs/Clock          bridge, when a node needs sim time
 Mode switching (docs/modes.md):
   <arm>/set_cooperative             std_srvs/SetBool             arm module service
@@ -30,6 +35,8 @@ from coord_common.se3 import pose_from_wire, pose_to_wire
 from coord_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 
 WORLD_FRAME = "world"
+OBJECT_JOINTS_TRUTH = "object/joint_states_truth"  # a parts-matching object's joints, from the simulator
+OBJECT_ESTIMATE = "coordinator/object_estimate"  # the coordinator's x and xd (state_to_world's form)
 
 # Reliable, and deep enough that a subscriber lagging under load (the recorder on
 # 2 busy cores) loses nothing: with depth 10 it sometimes dropped a sample.
@@ -238,3 +245,9 @@ def command_fill(msg, ns: int, psi: np.ndarray, f_s: np.ndarray) -> None:
 
 def msg_to_command(msg) -> tuple[int, np.ndarray, np.ndarray]:
     return (stamp_ns(msg.header.stamp), *parse_command(msg.header.frame_id, msg.name, msg.position))
+
+
+def object_estimate_names(joint_names: list[str]) -> list[str]:
+    """The entries of coordinator/object_estimate: the root's world position and rotation
+    vector (coord_common.object_model.state_to_world), then each object joint."""
+    return ["x", "y", "z", "rx", "ry", "rz", *joint_names]

@@ -44,6 +44,7 @@ from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     LATCHED_QOS,
+    OBJECT_JOINTS_TRUTH,
     WORLD_FRAME,
     odom_fill,
     set_stamp,
@@ -164,6 +165,13 @@ class SimBridgeNode(Node):
             n = len(self.joint_names[a])
             self._js_msgs[a] = JointStateEncoder("", self.joint_names[a], n, n, n)
         self.odom_pub = self.create_publisher(Odometry, "object/odom_truth", CONTROL_QOS)
+        # A parts-matching object: each moving joint's position and velocity (evaluation only).
+        self.object_joint_names = list(scn.object.joint_names)
+        self.joints_pub = None
+        if self.object_joint_names:
+            self.joints_pub = self.create_publisher(JointState, OBJECT_JOINTS_TRUTH, CONTROL_QOS)
+            nj = len(self.object_joint_names)
+            self._joints_enc = JointStateEncoder("", self.object_joint_names, nj, nj)
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         # The recording: every published step, and the truth the evaluation needs, in-process.
         self.rec = rec = NodeRecording(self, p.record_dir)
@@ -172,6 +180,8 @@ class SimBridgeNode(Node):
         self._rec_grasp = {a: rec.channel(topic(a, "grasp_state"), Bool, LATCHED_QOS) for a in self.names}
         self._rec_odom = rec.channel("object/odom_truth", Odometry)
         self._rec_clock = rec.channel("/clock", Clock, CONTROL_QOS)
+        if self.joints_pub is not None:
+            self._rec_joints = rec.channel(OBJECT_JOINTS_TRUTH, JointState, CONTROL_QOS)
         for a in self.names:
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
         self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
@@ -284,6 +294,12 @@ class SimBridgeNode(Node):
         rec.record(self._rec_odom, self._odom)
         if live:
             self.odom_pub.publish(self._odom)
+        if self.joints_pub is not None:
+            q, v = self.cell.object_joint_state()
+            data = self._joints_enc.encode(ns, q, v)
+            rec.record_raw(self._rec_joints, data, ns)
+            if live:
+                self.joints_pub.publish(data)
         for a in self.names:
             vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
             rec.record(self._rec_wrench[a], self._wrench)

@@ -19,7 +19,7 @@ from coord_common.config.control import (
 from coord_common.config.environment import ENVIRONMENT, SIM, SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
 from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
-from coord_common.config.objects import OBJECT, ObjectSpec
+from coord_common.config.objects import OBJECT, ObjectSpec, every_part_grasped
 from coord_common.config.overrides import apply_overrides
 from coord_common.config.readers import Context, Number, String, Vector
 from coord_common.config.robots import DEFAULT_REGISTRY, RegistryFile, default_registry
@@ -105,6 +105,7 @@ ROOT = Section(
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
     },
     root=True,
+    checks=(every_part_grasped,),
 )
 
 
