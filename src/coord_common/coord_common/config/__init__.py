@@ -13,6 +13,7 @@ from coord_common.config.arms import ArmSpec
 from coord_common.config.control import ControllerSpec, CoordinatorSpec, DistributionSpec, SqueezeSpec
 from coord_common.config.environment import SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
+from coord_common.config.hardware import ClockSpec, HardwareSpec
 from coord_common.config.modes import EventSpec, ModesSpec, TargetSpec
 from coord_common.config.objects import GraspSpec, JointSpec, ObjectSpec, ObjectTree, PartSpec, box_inertia
 from coord_common.config.overrides import apply_overrides
@@ -23,12 +24,14 @@ from coord_common.config.waypoints import WaypointSpec
 
 __all__ = [
     "ArmSpec",
+    "ClockSpec",
     "ConfigError",
     "ControllerSpec",
     "CoordinatorSpec",
     "DistributionSpec",
     "EventSpec",
     "GraspSpec",
+    "HardwareSpec",
     "JointSpec",
     "ModesSpec",
     "ObjectSpec",

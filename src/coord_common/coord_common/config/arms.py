@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from coord_common.config.errors import ConfigError
+from coord_common.config.hardware import HARDWARE, HardwareSpec
 from coord_common.config.pose import POSE, PoseSpec
 from coord_common.config.readers import Bool, Context, MappingOf, Nullable, Ref, String, Vector
 from coord_common.config.robots import RobotSpec
-from coord_common.config.schema import Section, key
+from coord_common.config.schema import Key, Section, key
 
 
 def _grasp_free(grasp: str, path: str, ctx: Context) -> None:
@@ -67,6 +68,10 @@ class ArmSpec:
         "with `grasped: false`: the tool's start pose in its grasp frame (`position: [0, 0, -0.1]` is 0.1 m back)",
         check=_offset_only_when_free,
         init_default=True,
+    )
+    hardware: HardwareSpec = field(
+        default=HardwareSpec(),
+        metadata={"key": Key(HARDWARE, {}, "what the arm's real driver expects; preset by `driver_profile`")},
     )
 
 

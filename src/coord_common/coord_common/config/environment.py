@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from coord_common.config.hardware import CLOCK, ClockSpec
 from coord_common.config.readers import Bool, Integer, Nullable, Vector
 from coord_common.config.schema import Key, Section, key
 
@@ -21,6 +22,10 @@ class SimSpec:
         "advances positions with the step's end velocity, an error a real arm does not have; more substeps "
         "integrate closer to the continuous plant (each costs about 40 µs with two arms)",
         init_default=True,
+    )
+    clock: ClockSpec = field(
+        default=ClockSpec(),
+        metadata={"key": Key(CLOCK, {}, "the stand-in driver's stamps: base, per-arm skew, jitter (docs/hardware.md)")},
     )
 
 

@@ -18,6 +18,7 @@ from coord_common.config.control import (
 )
 from coord_common.config.environment import ENVIRONMENT, SIM, SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
+from coord_common.config.hardware import PROFILES
 from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
 from coord_common.config.objects import OBJECT, ObjectSpec, every_part_grasped
 from coord_common.config.overrides import apply_overrides
@@ -92,6 +93,13 @@ ROOT = Section(
             Computed(default_registry, "the robot registry"),
             "the robot registry, relative to the scenario",
             default_doc=f"`{DEFAULT_REGISTRY}` if it exists, else the installed registry",
+        ),
+        "driver_profile": Key(
+            String(PROFILES),
+            "ideal",
+            "what the arms' drivers are, unless `arms.<a>.hardware.profile` says: `ideal` (the simulator as it "
+            "always was), `franka` (franka_ros2, FR3) or `ur` (ur_robot_driver, effort mode); the bridge then "
+            "behaves like that driver (docs/hardware.md)",
         ),
         "object": Key(OBJECT, doc="the carried object"),
         "arms": Key(ARMS, doc="the arms, by name (a ROS name part: letters, digits, _)"),
