@@ -23,9 +23,10 @@ import numpy as np
 import pinocchio as pin
 
 from coord_common.arm_law import arm_torques, hold_torque, posture_gains, resolved_acceleration
-from coord_common.arm_model import ArmModel, order_joint_state
+from coord_common.arm_model import ArmModel
 from coord_common.config import ModesSpec, Scenario
 from coord_common.distribution import capacity_alpha
+from coord_common.hardware import HardwareProfile
 from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
@@ -88,6 +89,9 @@ class ArmModuleCore:
         self.hold_kp, self.hold_kv = hold_kp, hold_kv
         self.joint_names = list(self.model.joint_names)
         self.n = self.model.n
+        # The driver's names and torque semantics (docs/hardware.md).
+        self.hardware = HardwareProfile(scenario.arms[arm].hardware, self.joint_names, self.model.model, arm)
+        self._state_stamps: dict[int, int] = {}  # step index -> this arm's stamp of that step (stamps jitter)
         self.last_state_ns: int | None = None
         self.prev_state_ns: int | None = None
         self.pending: tuple[int, np.ndarray, np.ndarray] | None = None  # a state waiting for its command
@@ -109,11 +113,17 @@ class ArmModuleCore:
 
     # ------------------------------------------------------------------ inputs
     def parse_joint_state(self, names: list[str], position, velocity) -> tuple[np.ndarray, np.ndarray]:
-        """Joint order from names; lengths, names and finiteness checked."""
+        """Joint order from the driver's names (prefix, ignored joints: the hardware
+        profile); lengths, names and finiteness checked."""
         try:
-            return order_joint_state(self.joint_names, names, position, velocity)
+            return self.hardware.state(names, position, velocity)
         except ValueError as exc:
             raise InputError(str(exc)) from None
+
+    def to_driver(self, tau: np.ndarray) -> np.ndarray:
+        """The effort command for the driver from the torque of the latest state: τ,
+        or τ − g(q) when the robot compensates gravity itself (`hardware.gravity_compensated`)."""
+        return self.hardware.to_driver(tau, self.model.q)
 
     def on_command(self, stamp_ns: int, psi: np.ndarray, f_s: np.ndarray) -> StepResult | None:
         """Store the coordinator's output; returns a torque if a state was waiting for it."""
@@ -178,8 +188,19 @@ class ArmModuleCore:
         if self.origin_ns is None:
             self.origin_ns = stamp_ns
         k = round((stamp_ns - self.origin_ns) / self.dt_ns)
+        stamps = self._state_stamps
+        stamps.setdefault(k, stamp_ns)
+        if len(stamps) > 64:  # the newest few steps are ever wanted
+            for old in [j for j in stamps if j < k - 32]:
+                del stamps[old]
         m = max(0, k - self.delay_steps)
-        return self.origin_ns + (m - m % self.period_steps) * self.dt_ns
+        m -= m % self.period_steps
+        # The command answers this arm's own state of step m: its stamp as it came (a driver's jitters).
+        return stamps.get(m, self.origin_ns + m * self.dt_ns)
+
+    def run_time(self, ns: int) -> float:
+        """Seconds since this arm's first state (stamps may start anywhere)."""
+        return seconds(ns - (self.origin_ns if self.origin_ns is not None else 0))
 
     # ------------------------------------------------------------------ modes
     def _set_mode(self, mode: str) -> None:
@@ -262,7 +283,7 @@ class ArmModuleCore:
             # (46) does not model the object: a move would drag it, or sag under it.
             raise InputError("tool target refused: the gripper holds the object (release it, or join the group)")
         self.check_target(X)
-        t0 = seconds(self.last_state_ns)
+        t0 = self.run_time(self.last_state_ns)
         start = self._desired(t0)
         dist = float(np.linalg.norm(X.translation - start.position))
         angle = float(np.linalg.norm(pin.log3(start.rotation.T @ X.rotation)))
@@ -279,7 +300,7 @@ class ArmModuleCore:
 
     def _independent(self, ns: int) -> StepResult:
         """(45)-(46): the tool frame follows its own move; F_s,i = 0."""
-        psi = resolved_acceleration(self.model, self._desired(seconds(ns)), self.modes.kp, self.modes.kv)
+        psi = resolved_acceleration(self.model, self._desired(self.run_time(ns)), self.modes.kp, self.modes.kv)
         tau, tau_m = arm_torques(self.model, psi, np.zeros(6), self.posture)
         if not np.all(np.isfinite(tau)):
             return self._hold(self.model.q.copy(), self.model.v.copy(), "independent law gave a non-finite torque")

@@ -33,7 +33,7 @@ from coord_ros.params import (
     positive,
     settle,
 )
-from coord_ros.peers import PeerGate
+from coord_ros.peers import PeerGate, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
@@ -93,6 +93,7 @@ class ArmModuleNode(Node):
         q_rest = initial_joint_positions(scn, self.arm)
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm
+        self.command_topic = topic(a, scn.arms[a].hardware.command_topic)  # the driver's effort controller
         self.rejections = Rejections(self.get_logger())
         self.contact_pub = self.create_publisher(JointState, topic(a, "contact_state"), CONTROL_QOS)
         self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
@@ -114,7 +115,7 @@ class ArmModuleNode(Node):
         # Mode switching (45)-(46), docs/modes.md.
         self.rec = rec = NodeRecording(self, p.record_dir)
         self._rec_contact = rec.channel(topic(a, "contact_state"), JointState, CONTROL_QOS)
-        self._rec_effort = rec.channel(topic(a, "effort_controller/commands"), Float64MultiArray, CONTROL_QOS)
+        self._rec_effort = rec.channel(self.command_topic, Float64MultiArray, CONTROL_QOS)
         self._rec_capacity = rec.channel(topic(a, "capacity"), WrenchStamped, CONTROL_QOS)
         self._rec_mode = rec.channel(topic(a, "mode"), String, STATE_QOS)
         self.mode_pub = self.create_publisher(String, topic(a, "mode"), STATE_QOS)
@@ -124,7 +125,7 @@ class ArmModuleNode(Node):
         self.create_subscription(PoseStamped, topic(a, "tool_target"), self._on_target, CONTROL_QOS)
         self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
         self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_SUB_QOS)
-        self.create_timer(0.01, self._poll)
+        self.create_timer(0.01, self._poll, clock=steady_clock())  # wall time: runs before any /clock
 
     # ------------------------------------------------------------------ start and timeouts
     def _poll(self) -> None:
@@ -132,9 +133,7 @@ class ArmModuleNode(Node):
         if self.cmd_pub is None:
             ready = self.command_sub.get_publisher_count() >= 1 and self.contact_pub.get_subscription_count() >= 1
             if self.gate.update(ready, now):
-                self.cmd_pub = self.create_publisher(
-                    Float64MultiArray, topic(self.arm, "effort_controller/commands"), CONTROL_QOS
-                )
+                self.cmd_pub = self.create_publisher(Float64MultiArray, self.command_topic, CONTROL_QOS)
                 self.get_logger().info("coordinator present: commanding")
             return
         if self.core.pending is not None and self._pending_since and now - self._pending_since > self.timeout:
@@ -236,7 +235,7 @@ class ArmModuleNode(Node):
             else:
                 self.get_logger().info(text)
             self._last_mode = res.mode
-        data = encode_float64_array(res.tau)
+        data = encode_float64_array(self.core.to_driver(res.tau))
         self.cmd_pub.publish(data)
         self.rec.record_raw(self._rec_effort, data, self.core.last_state_ns or 0)
 

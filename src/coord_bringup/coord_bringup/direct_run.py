@@ -185,7 +185,7 @@ class DirectGraph:
             if res is None:  # nothing answered this state: the graph would time out here
                 self.missed_steps += 1
                 res = self.arms[a].on_timeout()
-            self.driver.on_command(a, res.tau, self.k)
+            self.driver.on_command(a, self.arms[a].to_driver(res.tau), self.k)  # τ − g(q) to a compensating robot
             q, v, _ = self.cell.joint_state(a)
             self.cell.apply_torques(a, self.driver.torque(a, self.k, q, v)[0])
         self.cycle_s.append(time.perf_counter() - c0)

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
-from coord_common.arm_model import order_joint_state
+from coord_common.hardware import JointMap
 from coord_common.object_model import state_to_world
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
@@ -119,8 +119,13 @@ class CoordinatorNode(Node):
         self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
+        self._dropped = 0  # contact states the step grouping left behind, logged so far
         if self.core.split.arm_states is not None:
+            self._joint_maps = {}
             for a in self.names:
+                hw = scn.arms[a].hardware
+                names = self.core.split.arm_states.models[a].joint_names
+                self._joint_maps[a] = JointMap([hw.joint_prefix + n for n in names], hw.ignore_joints)
                 self.create_subscription(
                     JointState, topic(a, "joint_states"), lambda m, a=a: self._on_js(a, m), CONTROL_QOS
                 )
@@ -151,8 +156,22 @@ class CoordinatorNode(Node):
         except ValueError as exc:
             self.rejections.reject(f"{arm}/contact_state", exc)
             return
+        dropped = self.core.sync.dropped
+        if sum(dropped.values()) > self._dropped:
+            self._log_dropped(dropped)
         self._publish(out)
 
+    def _log_dropped(self, dropped: dict[str, int]) -> None:
+        """States older than a partner can match (drivers are never in step): dropped, never waited for."""
+        n = self._log("dropped")
+        if n:
+            self._dropped = sum(dropped.values())
+            tol = self.core.sync.tolerance_ns * 1e-6
+            self.get_logger().warning(
+                f"contact states dropped, no other arm's within {tol:g} ms (coordinator.sync_tolerance_steps): "
+                + ", ".join(f"{a} {k}" for a, k in sorted(dropped.items()))
+                + " so far"
+            )
     def _on_capacity(self, arm: str, msg: WrenchStamped) -> None:
         try:
             changed = self.core.on_capacity(arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
@@ -187,8 +206,7 @@ class CoordinatorNode(Node):
 
     def _on_js(self, arm: str, msg: JointState) -> None:
         try:
-            joint_names = self.core.split.arm_states.models[arm].joint_names
-            q, v = order_joint_state(joint_names, msg.name, msg.position, msg.velocity)
+            q, v = self._joint_maps[arm].order(msg.name, msg.position, msg.velocity)
         except ValueError as exc:
             self.rejections.reject(f"{arm}/joint_states", exc)
             return
