@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Start a scenario's node graph, one process per node, and stop it cleanly.
 #   scripts/launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--no-record]
+#                           [--use-sim-time]
 # Uses `ros2 run` where the ros2 CLI exists, else the same installed executables
 # (install/lib/<pkg>/<exe>); each node in a process group of its own, stopped on
 # exit or Ctrl-C with SIGINT, then SIGTERM, then SIGKILL to the whole group. It returns
@@ -8,7 +9,7 @@
 # --no-record) it merges the nodes' recordings into DIR/bag/ and writes the report
 # from it (coord_eval.evaluate). Node logs: DIR/logs/.
 set -euo pipefail
-scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
+scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record] [--use-sim-time]}"
 shift
 # A file relative to the caller's folder stays that file after the cd below; anything
 # else is an installed scenario's name, resolved through the ament index by `graph plan`.
@@ -16,13 +17,14 @@ shift
 source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
 coord_bootstrap
 cd "$COORD_ROOT"
-out="" timing="lockstep" record=1 sets=()
+out="" timing="lockstep" record=1 sets=() simtime=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
     --timing) timing="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
+    --use-sim-time) simtime=(--use-sim-time); shift ;;
     *) echo "launch_graph.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -30,7 +32,8 @@ norec=() outarg=()
 [ "$record" = 1 ] || norec=(--no-record)
 [ -n "$out" ] && outarg=(--out "$out")
 # One validation of the scenario: a bad one stops here with a one-line error (exit 2).
-plan="$(python -m coord_bringup.graph plan "$scenario" "${outarg[@]}" --timing "$timing" "${norec[@]}" "${sets[@]}")" \
+plan="$(python -m coord_bringup.graph plan "$scenario" "${outarg[@]}" --timing "$timing" "${norec[@]}" \
+  "${simtime[@]}" "${sets[@]}")" \
   || exit 2
 name="" params="" schedule="no" arms=()
 while IFS='=' read -r key value; do

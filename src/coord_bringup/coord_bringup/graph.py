@@ -4,6 +4,7 @@ EventsExecutor, for tests and fast batch runs; in lockstep it gives the same
 results as the multi-process graph).
 
     python -m coord_bringup.graph params SCENARIO --out DIR [--set k=v ...]  # writes DIR/params.yaml
+    (--use-sim-time: every node on /clock, as `use_sim_time:=true`)
     python -m coord_bringup.graph run SCENARIO --out DIR [--set k=v ...]     # in-process run
     python -m coord_bringup.graph resolve SCENARIO                           # scenario=FILE, name=NAME
 
@@ -33,11 +34,13 @@ def node_parameters(
     out_dir: str,
     timing: str = "lockstep",
     record: bool = True,
+    sim_time: bool = False,
 ) -> dict:
     """Parameters of every node, keyed as in a ROS 2 params file: what all share under
     `/**`, each node's own under `/**/<node name>`, so that a namespaced graph (a cell
     namespace) finds them too. With `record`, every node records what it publishes
-    into out_dir/recording (coord_eval.evaluate makes the bag and the report of it)."""
+    into out_dir/recording (coord_eval.evaluate makes the bag and the report of it).
+    `sim_time`: `use_sim_time: true` for every node (their clocks follow /clock)."""
     scenario_file = resolve_scenario(scenario_file)
     scn = load_resolved_scenario(scenario_file, overrides)  # validate before anything starts
     out_dir = os.path.abspath(out_dir)
@@ -46,6 +49,8 @@ def node_parameters(
         "overrides": list(overrides) or [""],
         "record_dir": os.path.join(out_dir, "recording") if record else "",
     }
+    if sim_time:
+        common["use_sim_time"] = True
     params = {
         "/**": {"ros__parameters": common},
         "/**/sim_bridge": {
@@ -94,12 +99,16 @@ def run_in_process(
     extra: dict | None = None,
     inspect: Callable[[dict], None] | None = None,
     record: bool = True,
+    sim_time: bool = False,
+    during: Callable[[dict, object], None] | None = None,
 ) -> dict | None:
     """Run the whole graph in this process and return its report (evaluated from the
     nodes' recordings, as after a multi-process run; None without `record`).
     `extra` maps a node name (sim_bridge, coordinator, arm_module_<arm>, ...) to
     more parameters; `inspect`, if given, is called with the nodes by name once the
-    run is over (before they are destroyed), for tests that look inside."""
+    run is over (before they are destroyed), for tests that look inside; `during`, if
+    given, is called with the nodes and the executor between callbacks while the graph
+    runs (a test that stops a node mid-run removes it from the executor)."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -110,7 +119,7 @@ def run_in_process(
     from coord_ros.node_main import make_executor
     from coord_sim_bridge.bridge_node import SimBridgeNode
 
-    params = node_parameters(scenario_file, overrides, out_dir, timing, record)
+    params = node_parameters(scenario_file, overrides, out_dir, timing, record, sim_time)
     for key, more in (extra or {}).items():
         params[f"/**/{key.strip('/')}"]["ros__parameters"].update(more)
     os.makedirs(os.path.join(out_dir, "logs"), exist_ok=True)
@@ -135,7 +144,13 @@ def run_in_process(
         executor = make_executor(context)
         for n in nodes.values():
             executor.add_node(n)
-        executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
+        if during is None:
+            executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
+        else:
+            end = time.monotonic() + timeout_s
+            while not bridge.finished.done() and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+                during(nodes, executor)
         if not bridge.done:
             raise TimeoutError(f"the graph did not finish within {timeout_s} s (step {bridge.k})")
         end = time.monotonic() + 0.2  # the last commands and group notices
@@ -164,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="plan/params: the nodes record nothing (no bag, no report)",
     )
+    ap.add_argument("--use-sim-time", action="store_true", help="every node on /clock (use_sim_time: true)")
     args = ap.parse_args(argv)
     try:
         args.scenario = resolve_scenario(args.scenario)
@@ -185,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
                 out,
                 args.timing,
                 record=not args.no_record,
+                sim_time=args.use_sim_time,
             ),
         )
         print(f"name={scn.name}\nout={out}\nparams={path}\narms={' '.join(scn.arm_names)}")
@@ -205,11 +222,13 @@ def main(argv: list[str] | None = None) -> int:
                 out,
                 args.timing,
                 record=not args.no_record,
+                sim_time=args.use_sim_time,
             ),
         )
         print(path)
     else:
-        print(json.dumps(run_in_process(args.scenario, args.overrides, out, args.timing), indent=2))
+        report = run_in_process(args.scenario, args.overrides, out, args.timing, sim_time=args.use_sim_time)
+        print(json.dumps(report, indent=2))
     return 0
 
 

@@ -1,4 +1,4 @@
-"""sequencer: plays a scenario's `schedule:` on sim time (/clock): tool targets
+"""sequencer: plays a scenario's `schedule:` on sim time (/clock, from the run's start): tool targets
 on /<arm>/tool_target, the gripper through /<arm>/grasp, and mode switches
 through /<arm>/set_cooperative. Each outcome is logged and published on
 /sequencer/events (diagnostic_msgs/DiagnosticArray, transient local).
@@ -16,6 +16,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
 from coord_bringup.sequence import Outcome, Sequence
+from coord_common.hardware import clock_origin_ns
 from coord_common.stamps import seconds
 from coord_ros.params import OVERRIDES, RECORD_DIR, SCENARIO_FILE, NodeParameters, declare_parameters
 from coord_ros.recording import NodeRecording
@@ -56,12 +57,16 @@ class SequencerNode(Node):
         self.rec = rec = NodeRecording(self, p.record_dir)
         self._rec_events = rec.channel("sequencer/events", DiagnosticArray, STATE_LOG_QOS)
         self._rec_target = {a: rec.channel(topic(a, "tool_target"), PoseStamped, CONTROL_QOS) for a in arms}
+        # The run starts at /clock's origin (the stand-in driver's step 0), or at the first /clock seen.
+        self._clock0 = clock_origin_ns(scn)
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: {len(self.seq.events)} scheduled events")
 
     def _on_clock(self, msg: Clock) -> None:
         ns = stamp_ns(msg.clock)
-        t = seconds(ns)
+        if self._clock0 is None:
+            self._clock0 = ns
+        t = seconds(ns - self._clock0)
         for ev in self.seq.due(t):
             out = self.seq.record(t, ev)
             if ev.action == "target":

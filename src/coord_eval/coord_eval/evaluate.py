@@ -25,6 +25,7 @@ from coord_common.config import ConfigError, Scenario
 from coord_common.modes import OUT
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_eval.stamp_map import StampMap, driver_clock_is_sim
 from coord_ros.bag import bag_topics, merge_recordings, read_bag
 from coord_ros.cdr import JointStateDecoder
 from coord_ros.config_files import load_resolved_scenario
@@ -87,7 +88,10 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
     object_decoders = {"joints": JointStateDecoder(), "estimate": JointStateDecoder()}
     switches, events, modes = [], [], {}
     last_stamp = None
-    for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw):
+    # Behind a driver's own clock the nodes' stamps are the driver's: back to k·dt.
+    smap = None if driver_clock_is_sim(scenario) else _stamp_map(merged.bag_dir, names)
+    driver_time = {"fi", "group", "estimate", "command", "mode"}  # what the arm modules and the coordinator write
+    for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw, smap, driver_time):
         if last_stamp is not None and stamp != last_stamp:
             ev.drain()  # every message of the previous stamp is in
         last_stamp = stamp
@@ -100,11 +104,12 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
             ev.add_grasp_wrench(stamp, arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
         elif kind == "command":
             ns, _, f_s = decode_command(decoders[arm], msg)
-            ev.add_command(ns, arm, f_s)
+            ev.add_command(smap(ns) if smap else ns, arm, f_s)
         elif kind == "fi":
             ev.add_internal_force(stamp, np.asarray(msg.position, dtype=float))
         elif kind == "group":
             ns, group = msg_to_group(msg)
+            ns = smap(ns) if smap else ns
             ev.add_group(ns, tuple(a for a in names if group.get(a, {}).get("status", OUT) != OUT))
         elif kind == "grasp":
             ev.set_attached(arm, msg.data, from_ns=stamp)
@@ -135,9 +140,17 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
     return report
 
 
-def _messages(bag_dir: str, wanted: dict, raw: set[str]):
+def _stamp_map(bag_dir: str, arms: list[str]) -> StampMap:
+    """Each joint state's driver stamp (header) -> its k·dt (the bridge's log time)."""
+    topics = [t for t in bag_topics(bag_dir) if any(t.endswith(f"/{a}/joint_states") for a in arms)]
+    decoder = JointStateDecoder()
+    return StampMap({decoder.decode(m.msg)[0]: m.log_time_ns for m in read_bag(bag_dir, topics, decode="raw")})
+
+
+def _messages(bag_dir: str, wanted: dict, raw: set[str], smap: StampMap | None = None, driver_time: set = frozenset()):
     """The wanted topics in log-time order (named as in `wanted`): the control path's
-    as CDR bytes, the rest decoded."""
+    as CDR bytes, the rest decoded. With `smap`, the log times of the `driver_time`
+    kinds are mapped to k·dt first (and all sorted again)."""
 
     present = bag_topics(bag_dir)
     # The bag has fully qualified names: a cell namespace prefixes each wanted topic.
@@ -145,8 +158,22 @@ def _messages(bag_dir: str, wanted: dict, raw: set[str]):
     typed = [t for t, w in name.items() if w is not None and w not in raw]
     raws = [t for t, w in name.items() if w is not None and w in raw]
     streams = [read_bag(bag_dir, typed, decode="rclpy"), read_bag(bag_dir, raws, decode="raw")]
-    for m in heapq.merge(*streams, key=lambda m: m.log_time_ns):
-        yield name[m.topic], m.type, m.log_time_ns, m.msg
+    merged = heapq.merge(*streams, key=lambda m: m.log_time_ns)
+    if not smap:
+        for m in merged:
+            yield name[m.topic], m.type, m.log_time_ns, m.msg
+        return
+
+    def kind(topic: str) -> str:
+        w = wanted[name[topic]]
+        return w[0] if isinstance(w, tuple) else w
+
+    mapped = [
+        (smap(m.log_time_ns) if kind(m.topic) in driver_time else m.log_time_ns, i, m) for i, m in enumerate(merged)
+    ]
+    mapped.sort(key=lambda x: (x[0], x[1]))
+    for t, _, m in mapped:
+        yield name[m.topic], m.type, t, m.msg
 
 
 def _events(msg) -> list[dict]:

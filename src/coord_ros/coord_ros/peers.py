@@ -4,6 +4,15 @@ from __future__ import annotations
 
 import time
 
+from rclpy.clock import Clock, ClockType
+
+
+def steady_clock() -> Clock:
+    """The clock of start-up polls, timeouts and a driver's cycle: wall time, never
+    /clock (with use_sim_time a ROS-time timer would wait for the /clock that only a
+    running graph publishes)."""
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
 
 class PeerGate:
     """Opens once `ready` has held for `settle_s` of wall time without a break."""

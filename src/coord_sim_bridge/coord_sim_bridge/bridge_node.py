@@ -1,15 +1,18 @@
 """sim_bridge: PyBullet standing in for the hardware, with ros2_control's topics.
 
 Per arm it publishes /<arm>/joint_states and subscribes
-/<arm>/effort_controller/commands, as joint_state_broadcaster and a
-forward_command_controller on the effort interface do, so that a real driver
-replaces this node by remapping alone. Evaluation-only truth topics and the
-/<arm>/grasp service are extra. Parameters: docs/interfaces.md.
+/<arm>/effort_controller/commands (`arms.<a>.hardware.command_topic`), as
+joint_state_broadcaster and a forward_command_controller on the effort interface
+do. With `driver_profile` (or `arms.<a>.hardware`) and `sim.clock` it behaves like
+a real driver: prefixed names and gripper joints, gravity compensated on the robot
+side, its own clock and cycle (emulation.py, docs/hardware.md). Evaluation-only
+truth topics and the /<arm>/grasp service are extra. Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 
@@ -38,7 +41,7 @@ from coord_ros.params import (
     positive,
     settle,
 )
-from coord_ros.peers import PeerGate
+from coord_ros.peers import PeerGate, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
@@ -52,6 +55,7 @@ from coord_ros.ros_io import (
     vec6_to_msg,
 )
 from coord_sim_bridge.driver import DriverStandIn
+from coord_sim_bridge.emulation import ArmEmulation, clock_base_ns
 from coord_sim_bridge.sim import PyBulletCell
 
 PARAMETERS = NodeParameters(
@@ -146,14 +150,20 @@ class SimBridgeNode(Node):
         self.js_pub, self.wrench_pub, self.cmd_sub, self.grasp_pub = {}, {}, {}, {}
         self.joint_names = {a: self.cell.arms[a]["names"] for a in self.names}
         self.driver = DriverStandIn(scn, watchdog)
-        self.published_step = -1  # the newest state published
+        self.published_step = -1  # the newest state published (any arm)
+        self.published = {a: -1 for a in self.names}  # each arm's newest state published
         self.received: set[str] = set()
         self._js_msgs = {}
+        # How each arm's driver looks (names, stamps, cycle): emulation.py; `ideal` is the plain bridge.
+        self.clock_base_ns = clock_base_ns(scn)
+        self.emu = {a: ArmEmulation(scn, a, self.joint_names[a], self.clock_base_ns) for a in self.names}
+        self._held = {a: None for a in self.names}  # realtime: the torque held between an arm's driver cycles
+        self.steps_per_tick = math.gcd(*(e.every for e in self.emu.values()))
         for a in self.names:
             self.js_pub[a] = self.create_publisher(JointState, topic(a, "joint_states"), CONTROL_QOS)
             self.cmd_sub[a] = self.create_subscription(
                 Float64MultiArray,
-                topic(a, "effort_controller/commands"),
+                topic(a, scn.arms[a].hardware.command_topic),
                 lambda msg, a=a: self._on_command(a, msg),
                 CONTROL_QOS,
                 raw=True,  # CDR bytes (coord_ros.cdr): no rclpy message objects per step
@@ -162,8 +172,8 @@ class SimBridgeNode(Node):
             self.create_service(SetBool, topic(a, "grasp"), lambda req, resp, a=a: self._on_grasp(a, req, resp))
             self.grasp_pub[a] = self.create_publisher(Bool, topic(a, "grasp_state"), LATCHED_QOS)
             self.grasp_pub[a].publish(Bool(data=self.cell.is_attached(a)))
-            n = len(self.joint_names[a])
-            self._js_msgs[a] = JointStateEncoder("", self.joint_names[a], n, n, n)
+            n = len(self.emu[a].names)
+            self._js_msgs[a] = JointStateEncoder("", self.emu[a].names, n, n, n)
         self.odom_pub = self.create_publisher(Odometry, "object/odom_truth", CONTROL_QOS)
         # A parts-matching object: each moving joint's position and velocity (evaluation only).
         self.object_joint_names = list(scn.object.joint_names)
@@ -195,10 +205,24 @@ class SimBridgeNode(Node):
         self.cycle_s: list[float] = []
         self._t_pub = 0.0
         self._wall0 = None
-        self.create_timer(0.005, self._poll)
+        self.create_timer(0.005, self._poll, clock=steady_clock())  # wall time: it runs before any /clock
         self.get_logger().info(
             f"{scn.name}: {len(self.names)} arms, dt = {scn.dt * 1e3:g} ms, {self.n_steps} steps, {self.timing}"
         )
+        drivers = {a: scn.arms[a].hardware for a in self.names}
+        if any(hw.profile != "ideal" for hw in drivers.values()) or scn.sim.clock.stamps != "sim":
+            c = scn.sim.clock
+            self.get_logger().info(
+                "behaving like a driver: "
+                + "; ".join(
+                    f"{a}: {hw.profile}, {'gravity compensated, ' if hw.gravity_compensated else ''}"
+                    f"names {self.emu[a].names[0]}…, "
+                    + (f"{hw.rate_hz:g} Hz" if hw.rate_hz else "every step")
+                    + (" (lockstep: every step)" if hw.rate_hz and self.timing == "lockstep" else "")
+                    for a, hw in drivers.items()
+                )
+                + f"; stamps {c.stamps} from {self.clock_base_ns} ns, jitter {c.jitter_s * 1e6:g} us"
+            )
 
     # ------------------------------------------------------------------ start
     def _peers_ready(self) -> bool:
@@ -215,10 +239,14 @@ class SimBridgeNode(Node):
             self.started = True
             self._wall0 = now
             self.get_logger().info("all peers present: stepping")
-            if self.timing == "realtime":
-                self.create_timer(self.scenario.dt, self._realtime_tick)
+            if self.timing == "realtime":  # a driver's cycle: wall time, whatever /clock says
+                period = self.steps_per_tick * self.scenario.dt
+                self.create_timer(period, self._realtime_tick, clock=steady_clock())
             else:
                 self._publish_state()
+            return
+        if self.timing == "lockstep" and not self.done and self._all_in():
+            self._step()  # every arm left is held by the watchdog: nothing to wait for
             return
         if self.timing == "lockstep" and not self.done and now - self._t_pub > self.command_timeout:
             missing = sorted(set(self.names) - self.received)
@@ -252,11 +280,16 @@ class SimBridgeNode(Node):
                 f"{arm}/effort_controller/commands", problem, "the last safe command stays in force"
             )
             return
-        self.driver.on_command(arm, tau, self.published_step)
+        self.driver.on_command(arm, tau, self.published[arm])
         if self.timing == "lockstep" and self.started and not self.done:
             self.received.add(arm)
-            if len(self.received) == len(self.names):
+            if self._all_in():
                 self._step()
+
+    def _all_in(self) -> bool:
+        """Lockstep: every arm's command for the published state has come; an arm the
+        watchdog holds (its commands stopped) is not waited for."""
+        return all(a in self.received or self.driver.tripped(a) for a in self.names)
 
     def _on_grasp(self, arm: str, req, resp):
         """The gripper (the cell's rules): close only near the grasp frame, or open."""
@@ -271,18 +304,27 @@ class SimBridgeNode(Node):
             self.get_logger().warning(resp.message)
         return resp
 
+    def _due(self, arm: str) -> bool:
+        """Does the arm's driver cycle begin at this step (realtime; lockstep: every step)?"""
+        return self.timing == "lockstep" or self.emu[arm].due(self.k)
+
     def _publish_state(self) -> None:
         ns = self.clock.stamp(self.k)
         self.published_step = self.k
         # Joint states first: they start the critical path (arm modules).
         rec = self.rec
         for a in self.names:
+            if not self._due(a):
+                continue
+            emu = self.emu[a]
             q, v, eff = self.cell.joint_state(a)
-            data = self._js_msgs[a].encode(ns, q, v, eff)
+            data = self._js_msgs[a].encode(emu.stamp(self.k), *emu.arrays(q, v, eff))
+            self.published[a] = self.k
             self.js_pub[a].publish(data)
-            rec.record_raw(self._rec_js[a], data, ns)
+            rec.record_raw(self._rec_js[a], data, ns)  # log time: the simulator's k·dt (the evaluation maps stamps)
         self._t_pub = time.monotonic()
-        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        base = self.clock_base_ns + ns  # /clock: the drivers' time base
+        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(base, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
         live = self.publish_truth and self.k % self._truth_every == 0
         if not (rec or live):
@@ -307,12 +349,19 @@ class SimBridgeNode(Node):
                 self.wrench_pub[a].publish(self._wrench)
 
     def _actuate(self) -> None:
-        """The torques for the step from state k: each arm's newest command, or a hold."""
+        """The torques for the step from state k: each arm's newest command, or a hold;
+        between an arm's driver cycles (realtime) the torque of its last cycle."""
         for a in self.names:
+            if not self._due(a) and self._held[a] is not None:
+                self.cell.apply_torques(a, self._held[a])
+                continue
             q, v, _ = self.cell.joint_state(a)
             tau, what = self.driver.torque(a, self.k, q, v)
             if what.startswith("hold: ") and self._throttle(f"hold_{a}"):
                 self.get_logger().error(f"{a}: {what[6:]}")
+            elif what.startswith("command: "):
+                self.get_logger().info(f"{a}: {what[9:]}")
+            self._held[a] = tau
             self.cell.apply_torques(a, tau)
 
     def _step(self) -> None:
@@ -331,19 +380,21 @@ class SimBridgeNode(Node):
 
     def _realtime_tick(self) -> None:
         """Realtime, as a driver's cycle: the torque for the coming step is whatever has
-        arrived (it answers an earlier state), then the current state goes out."""
+        arrived (it answers an earlier state), then the current state goes out. A tick
+        is the drivers' common period (`steps_per_tick` steps, each arm at its rate)."""
         if self.done:
             return
         now = time.monotonic()
         self.cycle_s.append(now - (self._wall0 + self.k * self.scenario.dt))  # how late this tick is
-        self._actuate()
-        self._publish_state()
-        self.cell.step()
-        self.k += 1
-        if self.k >= self.n_steps:
-            self._finish()
-            return
-        self._progress()
+        for _ in range(self.steps_per_tick):
+            self._actuate()
+            self._publish_state()
+            self.cell.step()
+            self.k += 1
+            if self.k >= self.n_steps:
+                self._finish()
+                return
+            self._progress()
 
     def _progress(self) -> None:
         if self.k % max(1, self.n_steps // 10) == 0:

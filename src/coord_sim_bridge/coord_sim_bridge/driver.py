@@ -7,7 +7,12 @@ answer a state not yet sent). At each step it applies that command, or, when the
 is none yet or it is older than the watchdog bound, a safe hold (joint-space PD with
 gravity compensation about where the hold began, as a brake would), counted and
 reported once. The age of the command applied (steps between the state it answers
-and the step it acts on) is counted per arm.
+and the step it acts on) is counted per arm. A robot that compensates gravity itself
+(`arms.<a>.hardware.gravity_compensated`) applies the command plus g(q) at the state
+it acts on.
+
+A real forward_command_controller has no such watchdog: it applies its last command
+until another comes (docs/hardware.md says what to configure instead).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ class ArmDriver:
     ages: dict[int, int] = field(default_factory=dict)  # age in steps -> count
     held_steps: int = 0
     watchdog_trips: int = 0  # times the hold began after commands had come
+    gravity_compensated: bool = False  # the robot adds g(q) to the command
 
 
 class DriverStandIn:
@@ -41,9 +47,18 @@ class DriverStandIn:
         if watchdog_steps < 1:
             raise ValueError("watchdog_steps must be >= 1")
         self.arms = {
-            a: ArmDriver(ArmModel(scenario.arms[a], scenario.gravity), watchdog_steps) for a in scenario.arm_names
+            a: ArmDriver(
+                ArmModel(scenario.arms[a], scenario.gravity),
+                watchdog_steps,
+                gravity_compensated=scenario.arms[a].hardware.gravity_compensated,
+            )
+            for a in scenario.arm_names
         }
 
+    def tripped(self, arm: str) -> bool:
+        """Is the arm held by the watchdog (its commands stopped)? Lockstep does not wait for it."""
+        d = self.arms[arm]
+        return d.holding and d.command is not None
     def on_command(self, arm: str, tau: np.ndarray, newest_published_step: int) -> None:
         """A valid command (the node checks shape and finiteness)."""
         d = self.arms[arm]
@@ -52,13 +67,18 @@ class DriverStandIn:
 
     def torque(self, arm: str, step: int, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, str]:
         """The torque for the step that begins at state `step`, and what it is:
-        'command', or 'hold' (with why, the first time)."""
+        'command' ('command: ...' when a hold ends), or 'hold' (with why, the first time)."""
         d = self.arms[arm]
         age = step - d.answers_step
         if d.command is not None and age <= d.watchdog_steps:
+            what = "command"
+            if d.holding and d.watchdog_trips:
+                what = f"command: commands again after {d.held_steps} held steps in all: hold released"
             d.holding = False
             d.ages[age] = d.ages.get(age, 0) + 1
-            return d.command, "command"
+            if d.gravity_compensated:  # the robot's own gravity model, at the state the command acts on
+                return d.command + d.model.gravity_torque(q), what
+            return d.command, what
         why = ""
         if not d.holding:
             d.holding = True
