@@ -24,3 +24,14 @@ ur5e:
   source: >-
     Universal Robots UR5e DH parameters, masses and centres of mass (UR's published
     DH page); inertias from Universal_Robots_ROS2_Description physical_parameters.yaml.
+fr3:
+  urdf: fr3.urdf
+  tool_link: fr3_hand_tcp
+  tool_offset: {position: [0.0, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}
+  torque_limits: [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+  joint_damping: 0.0
+  source: >-
+    Franka Robotics FCI documentation: FR3 DH parameters and "Limits for Franka Research 3" (joint,
+    velocity and torque limits); link inertials from frankarobotics/franka_description
+    robots/fr3/inertials.yaml and the Franka Hand's from end_effectors/franka_hand/inertials.yaml;
+    fr3.urdf is mesh-free, its header lists the sources. The tool frame is the hand's TCP.
