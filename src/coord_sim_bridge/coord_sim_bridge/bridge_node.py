@@ -422,6 +422,8 @@ class SimBridgeNode(Node):
             "missed_steps": self.missed_steps,
             "rejected_commands": self.rejections.total,
             "command_age_steps": self.driver.summary(),
+            "drivers": {a: self.scenario.arms[a].hardware.profile for a in self.names},
+            "use_sim_time": bool(self.get_parameter("use_sim_time").value),
             **self.cell.actuation_summary(),
             "wall_time_s": wall,
             "done": self.done,

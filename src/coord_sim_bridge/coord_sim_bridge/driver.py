@@ -25,7 +25,8 @@ from coord_common.arm_law import hold_torque
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
 
-HOLD_KP, HOLD_KV = 100.0, 20.0  # 1/s^2, 1/s: the hold's joint-space gains (times M)
+# The hold: stiff as a brake (50 rad/s, critically damped; times M), as a real robot stops on a dead controller.
+HOLD_KP, HOLD_KV = 2500.0, 100.0  # 1/s^2, 1/s
 
 
 @dataclass
@@ -40,6 +41,7 @@ class ArmDriver:
     held_steps: int = 0
     watchdog_trips: int = 0  # times the hold began after commands had come
     gravity_compensated: bool = False  # the robot adds g(q) to the command
+    trips: list[tuple[int, int]] = field(default_factory=list)  # (step the hold began, step the last command answered)
 
 
 class DriverStandIn:
@@ -85,6 +87,7 @@ class DriverStandIn:
             d.hold_q = q.copy()
             if d.command is not None:
                 d.watchdog_trips += 1
+                d.trips.append((step, d.answers_step))
                 why = f"no command for {age} steps (watchdog {d.watchdog_steps}): holding"
         d.held_steps += 1
         d.model.update(q, v)
@@ -103,5 +106,6 @@ class DriverStandIn:
                 "older_than_one_step_fraction": float(np.mean(ages > 1)) if ages.size else None,
                 "held_steps": d.held_steps,
                 "watchdog_trips": d.watchdog_trips,
+                "holds": [{"from_step": k, "last_command_answered_step": j} for k, j in d.trips],
             }
         return out
