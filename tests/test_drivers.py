@@ -178,7 +178,10 @@ def test_the_emulated_driver_publishes_prefixed_reordered_names_with_a_gripper()
 
 def test_the_emulated_clock_offsets_skews_and_jitters_each_arm():
     scn = _scenario(
-        "sim.clock.stamps=offset", "sim.clock.offset_s=-3.5", "sim.clock.skew_s.right=0.0002", "sim.clock.jitter_s=0.00005"
+        "sim.clock.stamps=offset",
+        "sim.clock.offset_s=-3.5",
+        "sim.clock.skew_s.right=0.0002",
+        "sim.clock.jitter_s=0.00005",
     )
     base = clock_base_ns(scn)
     assert base == -3_500_000_000
@@ -294,13 +297,14 @@ def test_a_dead_arm_module_is_held_by_the_bridge_within_the_watchdog_bound(ideal
     left = bridge.driver.summary()["left"]
     assert left["watchdog_trips"] == 1, left
     (hold,) = left["holds"]
-    assert 0 < hold["from_step"] - hold["last_command_answered_step"] <= bridge.driver.arms["left"].watchdog_steps + 1
-    assert hold["from_step"] - killed["left"] <= 21  # the hold began within the bound of the kill
+    bound = bridge.driver.arms["left"].watchdog_steps
+    assert 0 < hold["from_step"] - hold["last_command_answered_step"] <= bound + 1
+    assert hold["from_step"] - killed["left"] <= bound + 1  # the hold began within the bound of the kill
     assert left["held_steps"] == 1000 - hold["from_step"]
     assert bridge.driver.summary()["right"]["watchdog_trips"] == 0  # the other arm's module held on its own
     assert seen["arm_module_right"].core.hold_steps.get("coordinator command timed out", 0) > 0
     err = capfd.readouterr().err
-    assert "left: no command for" in err and "watchdog 20): holding" in err
+    assert "left: no command for" in err and f"(watchdog {bound}): holding" in err
     # The object: where it was at the kill, and how far it moved in the two holds.
     odom = {m.log_time_ns: m.msg.pose.pose.position for m in read_bag(tmp_path / "bag", ["/object/odom_truth"])}
     at_kill = odom[killed["left"] * 1_000_000]
@@ -348,3 +352,23 @@ def test_use_sim_time_on_every_node_of_the_multi_process_graph(ideal_run, tmp_pa
     a, b = _series(out), _series(ideal_run)
     assert a.shape == b.shape
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)  # (τ − g) + g rounds differently
+
+
+def test_a_lagging_arm_is_caught_up_to_the_newest_complete_step_not_waited_for():
+    """Realtime on a loaded machine: one arm's states run ahead of the other's. The step
+    formed is the newest both have, the older states dropped and counted (before, a lag
+    of 16 states dropped every state and the coordinator never computed)."""
+    from coord_coordinator.sync import StepSync
+
+    dt = 1_000_000
+    s = StepSync(tolerance_ns=dt // 2)
+    for k in range(40):
+        s.add("left", k * dt, f"L{k}", needed=True)
+    for k in range(4):
+        s.add("right", k * dt + 200_000, f"R{k}", needed=True)
+    assert s.next_step(["left", "right"]) == {"left": (3 * dt, "L3"), "right": (3 * dt + 200_000, "R3")}
+    assert s.dropped == {"left": 3, "right": 3}
+    for k in range(4, 40):
+        s.add("right", k * dt + 200_000, f"R{k}", needed=True)
+    assert s.next_step(["left", "right"])["left"] == (39 * dt, "L39")
+    assert s.next_step(["left", "right"]) is None

@@ -43,6 +43,7 @@ from coord_ros.ros_io import (
     WORLD_FRAME,
     contact_state_encoder,
     contact_state_values,
+    control_sub_qos,
     decode_command,
     msg_to_group,
     msg_to_pose,
@@ -104,9 +105,10 @@ class ArmModuleNode(Node):
         self._capacity.header.frame_id = WORLD_FRAME
         self._states = 0
         # The control path as CDR bytes (coord_ros.cdr): no rclpy message objects per step.
-        self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS, raw=True)
+        sub_qos = control_sub_qos(timing)  # realtime: the newest only
+        self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, sub_qos, raw=True)
         self.command_sub = self.create_subscription(
-            JointState, topic(a, "command"), self._on_command, CONTROL_QOS, raw=True
+            JointState, topic(a, "command"), self._on_command, sub_qos, raw=True
         )
         self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
         self._contact = contact_state_encoder()

@@ -60,7 +60,7 @@ def node_parameters(
                 "summary_file": os.path.join(out_dir, "logs", "sim_bridge.json"),
             }
         },
-        "/**/coordinator": {"ros__parameters": {}},
+        "/**/coordinator": {"ros__parameters": {"timing": timing}},
     }
     for a in scn.arm_names:
         params[f"/**/{arm_module_name(a)}"] = {"ros__parameters": {"arm": a, "timing": timing}}
@@ -164,7 +164,7 @@ def run_in_process(
         rclpy.shutdown(context=context)
     if not record:
         return None
-    return evaluate_run(out_dir, load_resolved_scenario(resolve_scenario(scenario_file), overrides))
+    return evaluate_run(out_dir, load_resolved_scenario(resolve_scenario(scenario_file), overrides), timing=timing)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,6 +27,7 @@ from coord_ros.params import (
     OVERRIDES,
     RECORD_DIR,
     SCENARIO_FILE,
+    TIMING,
     NodeParameters,
     Param,
     declare_parameters,
@@ -42,6 +43,7 @@ from coord_ros.ros_io import (
     STATE_SUB_QOS,
     WORLD_FRAME,
     command_encoder,
+    control_sub_qos,
     decode_contact_state,
     group_to_msg,
     msg_to_pose,
@@ -71,6 +73,7 @@ PARAMETERS = NodeParameters(
             one_of("contact_odom", "object_odom"),
             constraints="contact_odom | object_odom",
         ),
+        TIMING,
         RECORD_DIR,
         Param(
             "diagnostics_period_s",
@@ -108,7 +111,11 @@ class CoordinatorNode(Node):
             self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
             self._contact_decoder[a] = JointStateDecoder()
             self.create_subscription(
-                JointState, topic(a, "contact_state"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS, raw=True
+                JointState,
+                topic(a, "contact_state"),
+                lambda m, a=a: self._on_contact(a, m),
+                control_sub_qos(p.timing),  # realtime: the newest only
+                raw=True,
             )
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
             self.create_subscription(

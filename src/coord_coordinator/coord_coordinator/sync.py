@@ -4,9 +4,12 @@ Two drivers are never in step: their stamps for one physical step differ by a
 skew, and a real cell's clocks start anywhere. So a step is one state per
 needed source (each arm of the group, and the object odometry when that is the
 state source), their stamps within `tolerance` of each other; states are only
-ever compared with each other, never with a clock. A state that can no longer
-become part of a step (every other source has moved past it) is dropped and
-counted. In lockstep with the bridge the grouping is the same every run.
+ever compared with each other, never with a clock. The step formed is the
+newest complete one: the newest state of the source that lags most, with each
+other source's state nearest to it. States older than a step formed are
+dropped and counted (in realtime a source that lags behind is caught up, never
+waited for). In lockstep with the bridge one state per source is pending at a
+time, so the grouping is the same every run.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-MAX_PENDING = 16  # per source: a lagging source beyond this loses its oldest states
+MAX_PENDING = 256  # per source: how far one arm may lag another (in states) and still be paired
 
 
 class StepSync:
@@ -47,24 +50,50 @@ class StepSync:
             self.dropped[source] = self.dropped.get(source, 0) + 1
 
     def next_step(self, needed: list[str]) -> dict[str, tuple[int, Any]] | None:
-        """The oldest complete step over `needed`, removed from the queues; None while
-        one of them has not reported. States left behind are dropped (counted)."""
+        """The newest complete step over `needed`, removed from the queues (older
+        states with it, counted as dropped); None while one of them has not reported
+        or no set of states lies within the tolerance."""
         if not needed:
             return None
-        while True:
-            heads = {}
+        queues = {}
+        for s in needed:
+            q = self._pending.get(s)
+            if not q:
+                return None
+            queues[s] = q
+        slow = min(needed, key=lambda s: queues[s][-1][0])  # the source whose newest state is the oldest
+        tol = self.tolerance_ns
+        q_slow = queues[slow]
+        for i in range(len(q_slow) - 1, -1, -1):
+            ref = q_slow[i][0]
+            pick = {slow: i}
             for s in needed:
-                q = self._pending.get(s)
-                if not q:
-                    return None
-                heads[s] = q[0][0]
-            lo, hi = min(heads.values()), max(heads.values())
-            if hi - lo <= self.tolerance_ns:
-                step = {s: self._pending[s].popleft() for s in needed}
-                for s, (ns, _) in step.items():
-                    self.last_used[s] = ns
+                if s != slow:
+                    j = _nearest(queues[s], ref)
+                    if abs(queues[s][j][0] - ref) > tol:
+                        break
+                    pick[s] = j
+            else:
+                stamps = [queues[s][j][0] for s, j in pick.items()]
+                if max(stamps) - min(stamps) > tol:
+                    continue
+                step = {}
+                for s, j in pick.items():
+                    q = queues[s]
+                    for _ in range(j):  # older than the state used: never part of a step now
+                        q.popleft()
+                        self.dropped[s] = self.dropped.get(s, 0) + 1
+                    step[s] = q.popleft()
+                    self.last_used[s] = step[s][0]
                 return step
-            for s, ns in heads.items():  # nobody else will ever report this close to them
-                if ns < hi - self.tolerance_ns:
-                    self._pending[s].popleft()
-                    self.dropped[s] = self.dropped.get(s, 0) + 1
+        return None
+
+
+def _nearest(q: deque[tuple[int, Any]], ns: int) -> int:
+    """Index of the state of `q` (stamp order) whose stamp is nearest `ns`."""
+    j = len(q) - 1
+    while j > 0 and q[j - 1][0] >= ns:  # from the newest back: a lagging source is near the end
+        j -= 1
+    if j > 0 and abs(q[j - 1][0] - ns) < abs(q[j][0] - ns):
+        j -= 1
+    return j

@@ -62,10 +62,21 @@ def _sim_stats(out_dir: str, evaluator: Evaluator) -> dict:
     }
 
 
-def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dict:
-    """Merge out_dir/recording into out_dir/bag and write the report beside it."""
+def _timing_of(out_dir: str) -> str:
+    """The run's timing, from the params file the launch wrote (lockstep without one)."""
+    try:
+        with open(os.path.join(out_dir, "params.yaml")) as f:
+            params = yaml.safe_load(f)
+        return params["/**/sim_bridge"]["ros__parameters"].get("timing", "lockstep")
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return "lockstep"
+
+
+def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph", timing: str | None = None) -> dict:
+    """Merge out_dir/recording into out_dir/bag and write the report beside it. In
+    realtime a wrench is compared with the newest command in force (no exact lag)."""
     merged = merge_recordings(os.path.join(out_dir, RECORDING), os.path.join(out_dir, BAG), overwrite=True)
-    ev = Evaluator(scenario)
+    ev = Evaluator(scenario, newest_command=(timing or _timing_of(out_dir)) == "realtime")
     names = scenario.arm_names
     decoders = {a: JointStateDecoder() for a in names}
     js_decoders = {a: JointStateDecoder() for a in names}

@@ -6,6 +6,9 @@ A wrench measured at t_k was produced by the torques applied over [t_{k-1}, t_k]
 which used the coordinator's output stamped t_{k-2} (docs/timing.md): with the
 graph's one-step command delay the lag is 2 steps.
 
+In realtime there is no exact lag: the command in force is the newest one stamped
+at or before t_{k-2} (`newest_command`).
+
 A parts-matching object adds its joints' truth (`add_object_joints`) and the
 coordinator's estimate of x (`add_object_estimate`), which is compared with the
 truth of the same stamp: the estimate at t_k comes from the contact states at t_k.
@@ -28,7 +31,7 @@ GIVE_UP_STEPS = 50  # a command this many steps newer than a missing one: the mi
 
 
 class Evaluator:
-    def __init__(self, scenario: Scenario, command_lag_steps: int = COMMAND_LAG_STEPS):
+    def __init__(self, scenario: Scenario, command_lag_steps: int = COMMAND_LAG_STEPS, newest_command: bool = False):
         self.scenario = scenario
         self.names = scenario.arm_names
         self.k = len(self.names)
@@ -37,6 +40,8 @@ class Evaluator:
         self.clock = StepClock(scenario.dt)
         self.dt_ns = self.clock.dt_ns
         self.lag_ns = command_lag_steps * self.dt_ns
+        self.newest_command = newest_command  # realtime: the newest command at or before the lag
+        self._used_ns: int | None = None  # newest_command: the oldest stamp the last sample used
         self.final_ns = self.clock.stamp(self.clock.steps_in(scenario.duration))
         self.log = RunLog()
         self._odom: dict[int, tuple[pin.SE3, np.ndarray]] = {}
@@ -155,9 +160,23 @@ class Evaluator:
         cmd_ns = ns - self.lag_ns
         fs = self._fs.get(cmd_ns, {})
         members = self.members_at(cmd_ns)
-        if not all(a in fs for a in members):
+        if all(a in fs for a in members):
+            self._used_ns = cmd_ns
+            return {a: fs.get(a, np.zeros(6)) for a in self.names}
+        if not self.newest_command:
             return None
-        return {a: fs.get(a, np.zeros(6)) for a in self.names}
+        out, used = {}, cmd_ns
+        for a in self.names:
+            stamps = [k for k, v in self._fs.items() if k <= cmd_ns and a in v]
+            if stamps:
+                out[a] = self._fs[max(stamps)][a]
+                used = min(used, max(stamps))
+            elif a in members:
+                return None
+            else:
+                out[a] = np.zeros(6)
+        self._used_ns = used
+        return out
 
     def drain(self) -> None:
         """Evaluate, in stamp order, every truth sample whose wrenches and command
@@ -221,8 +240,9 @@ class Evaluator:
         )
         for old in [k for k in self._steps if k < ns]:
             del self._steps[old]
+        keep = cmd_ns if not self.newest_command or self._used_ns is None else min(cmd_ns, self._used_ns)
         for store in (self._fs, self._fi):
-            for old in [k for k in store if k < cmd_ns]:
+            for old in [k for k in store if k < keep]:
                 del store[old]
 
     def group_history(self) -> list[dict]:

@@ -46,6 +46,22 @@ CONTROL_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+# Realtime: a controller takes the newest sample, and never works off a backlog that a
+# loaded machine builds up (ros2_control's controllers keep only the newest command, in
+# a realtime buffer): the control path's subscriptions keep the last one.
+NEWEST_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def control_sub_qos(timing: str) -> QoSProfile:
+    """The control path's subscriptions: every message in lockstep, the newest in realtime."""
+    return CONTROL_QOS if timing == "lockstep" else NEWEST_QOS
+
+
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,

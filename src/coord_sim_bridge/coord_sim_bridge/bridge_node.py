@@ -49,6 +49,7 @@ from coord_ros.ros_io import (
     LATCHED_QOS,
     OBJECT_JOINTS_TRUTH,
     WORLD_FRAME,
+    control_sub_qos,
     odom_fill,
     set_stamp,
     topic,
@@ -78,7 +79,7 @@ PARAMETERS = NodeParameters(
         Param(
             "watchdog_steps",
             "integer",
-            20,
+            100,
             "an arm whose newest command answers a state older than this many steps is held (brake-like)",
             lambda v, scn: None if v >= 1 else "must be >= 1",
         ),
@@ -165,7 +166,7 @@ class SimBridgeNode(Node):
                 Float64MultiArray,
                 topic(a, scn.arms[a].hardware.command_topic),
                 lambda msg, a=a: self._on_command(a, msg),
-                CONTROL_QOS,
+                control_sub_qos(self.timing),  # realtime: the newest, as a driver's realtime buffer
                 raw=True,  # CDR bytes (coord_ros.cdr): no rclpy message objects per step
             )
             self.wrench_pub[a] = self.create_publisher(WrenchStamped, topic(a, "grasp_wrench_truth"), CONTROL_QOS)
