@@ -372,3 +372,27 @@ def test_a_lagging_arm_is_caught_up_to_the_newest_complete_step_not_waited_for()
         s.add("right", k * dt + 200_000, f"R{k}", needed=True)
     assert s.next_step(["left", "right"])["left"] == (39 * dt, "L39")
     assert s.next_step(["left", "right"]) is None
+
+
+def test_a_joiners_state_from_just_before_its_request_still_completes_the_step():
+    """Ordering across topics is free: the joiner's state of step k may come before its
+    join request, the others' after it. Step k is still formed, with the joiner."""
+    from coord_coordinator.sync import StepSync
+
+    dt = 1_000_000
+    s = StepSync(tolerance_ns=dt // 2)
+    s.add("front", 5 * dt, "F5", needed=False)  # before its request: kept aside
+    s.add("left", 5 * dt, "L5", needed=True)
+    s.add("right", 5 * dt, "R5", needed=True)
+    step = s.next_step(["left", "right", "front"])
+    assert step == {"left": (5 * dt, "L5"), "right": (5 * dt, "R5"), "front": (5 * dt, "F5")}
+    assert s.dropped == {}
+    s.add("front", 9 * dt, "F9", needed=False)
+    s.add("front", 12 * dt, "F12", needed=True)  # its own state supersedes the one kept aside
+    s.add("left", 12 * dt, "L12", needed=True)
+    s.add("right", 12 * dt, "R12", needed=True)
+    assert s.next_step(["left", "right", "front"])["front"] == (12 * dt, "F12")
+    assert s.dropped == {}
+    s.add("left", 20 * dt, "L20", needed=False)  # states kept aside never form a step of their own
+    s.add("right", 20 * dt, "R20", needed=False)
+    assert s.next_step(["left", "right"]) is None

@@ -10,6 +10,12 @@ other source's state nearest to it. States older than a step formed are
 dropped and counted (in realtime a source that lags behind is caught up, never
 waited for). In lockstep with the bridge one state per source is pending at a
 time, so the grouping is the same every run.
+
+A source no step needs (an arm outside the group) keeps its newest state aside:
+when its join request lands between its state of a step and the others' (topics
+from different processes arrive in any order), that state still completes the
+others' step, instead of the step being lost and every arm timing out on it. It
+never forms a step of its own: a step needs a state that came after the request.
 """
 
 from __future__ import annotations
@@ -29,16 +35,18 @@ class StepSync:
         self.last_used: dict[str, int] = {}  # per source: stamp of its state in the last step formed
         self.origin: dict[str, int] = {}  # per source: the first stamp seen (the start of the run)
         self.dropped: dict[str, int] = {}  # per source: states that could not join a step
+        self._idle: dict[str, tuple[int, Any]] = {}  # a source no step needed: its newest state
 
     def add(self, source: str, ns: int, value: Any, needed: bool) -> None:
         """A source's state. ValueError if it is not newer than the last one used or
-        received; a source no step needs now is not kept (a state from before a join
-        request never forms a step)."""
+        received; of a source no step needs now only the newest is kept aside."""
         self.origin.setdefault(source, ns)
         q = self._pending.setdefault(source, deque())
         if not needed:
             q.clear()
+            self._idle[source] = (ns, value)
             return
+        self._idle.pop(source, None)  # its own state now: the one kept aside is superseded
         last = self.last_used.get(source)
         if last is not None and ns <= last:
             raise ValueError(f"stamped {ns} ns, not newer than the {last} ns of the last step")
@@ -55,26 +63,31 @@ class StepSync:
         or no set of states lies within the tolerance."""
         if not needed:
             return None
-        queues = {}
+        queues, fillers = {}, {}
         for s in needed:
             q = self._pending.get(s)
-            if not q:
+            if q:
+                queues[s] = q
+            elif s in self._idle:
+                fillers[s] = self._idle[s]  # a joiner's state from just before its request
+            else:
                 return None
-            queues[s] = q
-        slow = min(needed, key=lambda s: queues[s][-1][0])  # the source whose newest state is the oldest
+        if not queues:
+            return None
+        slow = min(queues, key=lambda s: queues[s][-1][0])  # the source whose newest state is the oldest
         tol = self.tolerance_ns
         q_slow = queues[slow]
         for i in range(len(q_slow) - 1, -1, -1):
             ref = q_slow[i][0]
             pick = {slow: i}
-            for s in needed:
+            for s in queues:
                 if s != slow:
                     j = _nearest(queues[s], ref)
                     if abs(queues[s][j][0] - ref) > tol:
                         break
                     pick[s] = j
             else:
-                stamps = [queues[s][j][0] for s, j in pick.items()]
+                stamps = [queues[s][j][0] for s, j in pick.items()] + [ns for ns, _ in fillers.values()]
                 if max(stamps) - min(stamps) > tol:
                     continue
                 step = {}
@@ -84,7 +97,11 @@ class StepSync:
                         q.popleft()
                         self.dropped[s] = self.dropped.get(s, 0) + 1
                     step[s] = q.popleft()
-                    self.last_used[s] = step[s][0]
+                for s, state in fillers.items():
+                    step[s] = state
+                    del self._idle[s]
+                for s, (ns, _) in step.items():
+                    self.last_used[s] = ns
                 return step
         return None
 
