@@ -75,6 +75,7 @@ def test_an_arm_overrides_its_profile_and_keys():
         ("sim.clock.jitter_s=0.0003", "sim.clock.jitter_s"),
         ("sim.clock.skew_s.front=0.1", "sim.clock.skew_s.front"),
         ("sim.clock.stamps=gps", "sim.clock.stamps"),
+        ("sim.clock.skew_s.left=-0.001", "sim.clock"),  # a negative stamp: no ROS time, no bag
     ],
 )
 def test_bad_hardware_keys_name_the_key(override, key):
@@ -179,12 +180,12 @@ def test_the_emulated_driver_publishes_prefixed_reordered_names_with_a_gripper()
 def test_the_emulated_clock_offsets_skews_and_jitters_each_arm():
     scn = _scenario(
         "sim.clock.stamps=offset",
-        "sim.clock.offset_s=-3.5",
+        "sim.clock.offset_s=3.5",
         "sim.clock.skew_s.right=0.0002",
         "sim.clock.jitter_s=0.00005",
     )
     base = clock_base_ns(scn)
-    assert base == -3_500_000_000
+    assert base == 3_500_000_000
     left, right = (ArmEmulation(scn, a, IIWA, base) for a in ("left", "right"))
     ls = np.array([left.stamp(k) for k in range(200)])
     rs = np.array([right.stamp(k) for k in range(200)])

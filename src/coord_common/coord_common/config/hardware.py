@@ -171,4 +171,11 @@ class ClockSpec:
     seed: int = key(Integer(minimum=0), 0, "the jitter's random seed", init_default=True)
 
 
-CLOCK = Section.of(ClockSpec)
+def _stamps_not_negative(v: dict[str, Any], path: str, ctx: Context) -> None:
+    # ROS time is never negative, and a bag cannot hold a negative stamp.
+    base = v["offset_s"] if v["stamps"] == "offset" else 0.0
+    if v["stamps"] != "wall" and base + min(v["skew_s"].values(), default=0.0) - v["jitter_s"] < 0.0:
+        raise ConfigError(path, "the first stamps would be negative: raise offset_s (stamps: offset) or the skews")
+
+
+CLOCK = Section.of(ClockSpec, checks=(_stamps_not_negative,))
