@@ -278,7 +278,9 @@ class SimBridgeNode(Node):
             problem = None
         if problem:
             self.rejections.reject(
-                f"{arm}/effort_controller/commands", problem, "the last safe command stays in force"
+                topic(arm, self.scenario.arms[arm].hardware.command_topic),
+                problem,
+                "the last safe command stays in force",
             )
             return
         self.driver.on_command(arm, tau, self.published[arm])
