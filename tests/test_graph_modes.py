@@ -82,18 +82,17 @@ def test_handover_from_the_launch_script(tmp_path):
     assert [g["members"] for g in r["group_history"]][-1] == ["right", "front"]
 
 
-@pytest.fixture
-def cell():
-    """The handover cell without its sequencer: bridge, coordinator, three arm modules."""
+def _cell(path: str):
+    """A scenario's cell without its sequencer: bridge, coordinator, arm modules."""
     from coord_arm_module.arm_node import ArmModuleNode
     from coord_coordinator.coordinator_node import CoordinatorNode
     from coord_sim_bridge.bridge_node import SimBridgeNode
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
-    common = [Parameter("scenario_file", value=HANDOVER)]
+    common = [Parameter("scenario_file", value=path)]
     nodes = {"coordinator": CoordinatorNode(context=ctx, parameter_overrides=common)}
-    for a in ("left", "right", "front"):
+    for a in load_scenario(path).arm_names:
         params = common + [Parameter("arm", value=a)]
         nodes[a] = ArmModuleNode(f"arm_module_{a}", context=ctx, parameter_overrides=params)
     nodes["bridge"] = SimBridgeNode(context=ctx, parameter_overrides=common)
@@ -105,6 +104,16 @@ def cell():
     for n in [*nodes.values(), probe]:
         n.destroy_node()
     rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
+def cell():
+    yield from _cell(HANDOVER)
+
+
+@pytest.fixture
+def transport_cell():
+    yield from _cell(scenario_path("two_arm_transport"))
 
 
 def spin_until(ex, cond, timeout=30.0):
@@ -203,3 +212,21 @@ def test_the_direct_runner_plays_the_handover_with_the_nodes_own_cores():
     _, again = direct_run(scn)
     assert again["rms_position_error_m"] == r["rms_position_error_m"]
     assert [s["time"] for s in again["mode_switches"]] == [s["time"] for s in r["mode_switches"]]
+
+
+def test_leave_requests_mid_carry_are_refused_and_change_nothing(transport_cell):
+    """Mid-carry of the two-arm transport, the reply to set_cooperative(false) is the
+    truth: refused, with the reason, and the group stays as it was."""
+    nodes, probe, ex = transport_cell
+    bridge, coord = nodes["bridge"], nodes["coordinator"]
+    assert spin_until(ex, lambda: bridge.k > 1200, 60.0)  # 1.2 s: carrying
+    for a in ("left", "right"):
+        r = call(ex, probe, f"/{a}/set_cooperative", False)
+        assert not r.success and "moves on its path" in r.message, r.message
+    k = bridge.k
+    assert spin_until(ex, lambda: bridge.k > k + 400, 60.0)
+    assert coord.core.members == ["left", "right"] and coord.core.group.changes == []
+    assert all(nodes[a].core.control_mode == "cooperative" for a in ("left", "right"))
+    X, _ = bridge.cell.object_state()
+    d = coord.core.law.trajectory.sample(bridge.k * bridge.scenario.dt)
+    assert np.linalg.norm(X.translation - d.position) < 1e-3

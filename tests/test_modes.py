@@ -78,40 +78,33 @@ def test_independent_mode_tracks_its_target_and_refuses_bad_ones(handover):
         core.set_target(X)
 
 
-def test_cooperative_requests_are_refused_when_unsafe(handover):
+def test_the_arm_module_follows_the_coordinators_group(handover):
+    """Membership is the coordinator's (it answers set_cooperative); the arm module
+    follows the group notices, and ignores one its own state contradicts."""
     core, q, v = arm_core(handover)
     core.on_joint_state(0, q, v)
-    ok, msg = core.request_cooperative(True)
-    assert not ok and "not grasping" in msg
+    core.on_group(GroupNotice(0, "joining", False, ""))
+    assert core.control_mode == "independent" and core.ignored_notices == 1  # not grasping
     core.on_grasp_state(True)
-    ok, msg = core.request_cooperative(True)
-    assert ok and core.control_mode == "joining"
-    ok, msg = core.request_cooperative(False)
-    assert not ok and "joining is in progress" in msg
+    core.on_group(GroupNotice(DT, "joining", False, ""))
+    assert core.control_mode == "joining"
     # The coordinator's first command takes it in.
     core.on_command(0, np.zeros(6), np.zeros(6))
     assert core.control_mode == "cooperative"
     with pytest.raises(InputError, match="coordinator drives it"):
         core.set_target(initial_tool_pose(handover, "left"))
-    ok, msg = core.request_cooperative(False)
-    assert not ok and "no word from the coordinator" in msg
-    core.on_group(GroupNotice(0, "cooperative", False, "without left, front would need 90% of its capacity"))
-    ok, msg = core.request_cooperative(False)
-    assert not ok and "90%" in msg
-    core.on_group(GroupNotice(0, "cooperative", True, ""))
-    ok, msg = core.request_cooperative(False)
-    assert ok and core.control_mode == "leaving"
+    core.on_group(GroupNotice(2 * DT, "leaving", False, ""))
+    assert core.control_mode == "leaving"
 
 
 def test_a_leaving_arm_waits_in_lockstep_until_the_coordinator_drops_it(handover):
     core, q, v = arm_core(handover)
     core.on_grasp_state(True)
-    core.request_cooperative(True)
+    core.on_group(GroupNotice(0, "joining", False, ""))
     core.on_joint_state(0, q, v)  # joining: (46), no wait
     core.on_command(0, np.zeros(6), np.zeros(6))
     assert core.on_joint_state(DT, q, v).mode == "cooperative"  # uses the command of t0
-    core.on_group(GroupNotice(0, "cooperative", True, ""))
-    assert core.request_cooperative(False)[0]
+    core.on_group(GroupNotice(DT, "leaving", False, ""))
     assert core.on_joint_state(2 * DT, q, v) is None  # leaving: still (44), waits for t1
     res = core.on_group(GroupNotice(DT, "out", False, ""))  # dropped from t1 on
     assert res is not None and res.mode == "independent"
@@ -154,10 +147,15 @@ def test_coordinator_group_membership_and_ramps():
         core.on_mode("left", "flying")
     with pytest.raises(ValueError, match="unknown arm"):
         core.on_mode("nobody", "joining")
+    with pytest.raises(ValueError, match="unknown arm"):
+        core.request_cooperative("nobody", True)
     assert _contacts(scn, core, 0, arms) is None  # no group: nothing computed
+    ok, msg = core.request_cooperative("left", True)
+    assert not ok and "not grasping" in msg
     for a in ("left", "right"):
         core.on_grasp_state(a, True)
-        core.on_mode(a, "joining")
+        ok, msg = core.request_cooperative(a, True)
+        assert ok and "joining" in msg
     out = _contacts(scn, core, DT, arms)
     assert core.members == ["left", "right"] and out is not None
     # A group formed from no arm takes the load up from the table: ~0 at first.
@@ -169,21 +167,24 @@ def test_coordinator_group_membership_and_ramps():
     np.testing.assert_allclose(G @ out.f_s, f, atol=1e-9)  # the whole load now
     # A third arm joins with ~zero share, the others keep carrying all of it.
     core.on_grasp_state("front", True)
-    core.on_mode("front", "joining")
+    assert core.request_cooperative("front", True)[0]
     out = _contacts(scn, core, 2 * DT + T, arms)
+    ok, msg = core.request_cooperative("front", False)
+    assert not ok and "joining is in progress" in msg and core.group.status["front"] == "joining"
     assert core.members == arms and core.group.status["front"] == "joining"
     assert np.linalg.norm(out.f_s[12:18]) < 1e-3
     np.testing.assert_allclose(core.law.model.grasp_map() @ out.f_s, f, atol=1e-9)
     out = _contacts(scn, core, 2 * DT + 2 * T, arms)
     assert core.group.status["front"] == "cooperative" and abs(out.f_s[14]) > 10.0
     # Leaving: refused when the rest could not hold the load, ramped out otherwise.
-    ok, note = core.leave_check("left")
-    assert ok, note
-    core.on_mode("left", "leaving")
+    ok, msg = core.request_cooperative("left", False)
+    assert ok, msg
+    # What is accepted happens (at the next stamp); what is refused changes nothing.
+    ok, msg = core.request_cooperative("right", False)  # front alone could not carry it
+    assert not ok and "front would need" in msg and "of its torque capacity" in msg
     _contacts(scn, core, 3 * DT + 2 * T, arms)
-    assert core.group.status["left"] == "leaving"
-    ok, note = core.leave_check("right")  # the UR5e alone could not
-    assert not ok and "front would need" in note
+    assert core.group.status["left"] == "leaving" and core.group.status["right"] == "cooperative"
+    assert core.request_cooperative("left", True) == (False, "left: refused: leaving the group is in progress")
     out = _contacts(scn, core, 3 * DT + 3 * T, arms)
     assert core.members == ["right", "front"] and core.group.status["left"] == "out"
     np.testing.assert_allclose(core.law.model.grasp_map() @ out.f_s, f, atol=1e-9)
@@ -217,3 +218,26 @@ def test_all_cooperative_scenarios_are_unchanged_by_modes(transport):
         np.testing.assert_array_equal(out.f_s, ref.f_s)
         np.testing.assert_array_equal(out.psi, ref.psi)
     assert core.group.changes == [] and core.group.version == 0
+
+
+def test_leave_replies_are_the_truth(transport):
+    """A reply of success means it happens; anything the coordinator would not carry
+    out is refused in the reply (issue 17)."""
+    core = _coordinator_with_capacities(transport)
+    arms = transport.arm_names
+    _contacts(transport, core, 0, arms)
+    _contacts(transport, core, 1000 * DT, arms)  # 1 s: mid-carry
+    for a in arms:
+        ok, msg = core.request_cooperative(a, False)
+        assert not ok and "moves on its path" in msg and a in msg
+    _contacts(transport, core, 1001 * DT, arms)
+    assert core.members == arms and core.group.changes == []
+    # At rest (after the path has ended), one arm may go; then the last may not.
+    end = int(round((core.law.trajectory.end_time + 0.1) * 1e9))
+    _contacts(transport, core, end, arms)
+    ok, msg = core.request_cooperative("left", False)
+    assert ok, msg
+    ok, msg = core.request_cooperative("right", False)
+    assert not ok and "no arm would be left" in msg
+    _contacts(transport, core, end + DT, arms)
+    assert core.group.status == {"left": "leaving", "right": "cooperative"}

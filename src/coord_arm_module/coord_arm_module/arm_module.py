@@ -103,6 +103,7 @@ class ArmModuleCore:
         self.mode_changes: list[tuple[int | None, str, str]] = []  # (stamp, from, to)
         self.grasped = spec.grasped
         self.group: GroupNotice | None = None
+        self.ignored_notices = 0  # group notices inconsistent with this arm's own state
         self.out_from_ns: int | None = None  # the coordinator dropped this arm from this stamp
         self.move: SE3Trajectory | None = None  # independent mode: the move to the target
         self._ik = ArmModel(spec, scenario.gravity)  # reach checks, without touching the live model
@@ -198,10 +199,19 @@ class ArmModuleCore:
         self.grasped = bool(grasped)
 
     def on_group(self, notice: GroupNotice) -> StepResult | None:
-        """The coordinator's view of this arm; returns a torque if a waiting state
-        can now be answered (this arm was dropped from the stamp it waits for)."""
+        """The coordinator's view of this arm, which decides membership
+        (`<arm>/set_cooperative` is its service): the arm follows it. Returns a torque
+        if a waiting state can now be answered (dropped from the stamp it waits for)."""
         self.group = notice
-        if notice.status == OUT and self.control_mode in (COOPERATIVE, LEAVING):
+        m = self.control_mode
+        if notice.status in (JOINING, COOPERATIVE) and m == INDEPENDENT:
+            if not self.grasped:
+                self.ignored_notices += 1  # inconsistent with this arm's own state: not taken in
+                return None
+            self._set_mode(JOINING)  # (46) until the coordinator's first command for this arm
+        elif notice.status == LEAVING and m == COOPERATIVE:
+            self._set_mode(LEAVING)
+        elif notice.status == OUT and m in (COOPERATIVE, LEAVING, JOINING):
             self.out_from_ns = notice.stamp_ns
             self._set_mode(LEAVING)
             if (
@@ -212,35 +222,7 @@ class ArmModuleCore:
                 ns, q, v = self.pending
                 self._enter_independent()
                 return self._independent(ns)
-        elif notice.status == COOPERATIVE and self.control_mode == LEAVING and notice.note.startswith("refused"):
-            self._set_mode(COOPERATIVE)  # the coordinator kept this arm: the others cannot carry the load
         return None
-
-    def request_cooperative(self, on: bool) -> tuple[bool, str]:
-        """/<arm>/set_cooperative: (accepted, message)."""
-        a, m = self.arm, self.control_mode
-        if on:
-            if m in (COOPERATIVE, JOINING):
-                return True, f"{a}: already {m}"
-            if m == LEAVING:
-                return False, f"{a}: refused: leaving the group is in progress"
-            if not self.grasped:
-                return False, f"{a}: refused: not grasping the object (close the gripper with /{a}/grasp first)"
-            self._set_mode(JOINING)
-            return True, f"{a}: joining the cooperative group"
-        if m == INDEPENDENT:
-            return True, f"{a}: already independent"
-        if m == LEAVING:
-            return True, f"{a}: already leaving"
-        if m == JOINING:
-            return False, f"{a}: refused: joining is in progress; leave once cooperative"
-        g = self.group
-        if g is None:
-            return False, f"{a}: refused: no word from the coordinator on whether the others can carry the load"
-        if not g.can_leave:
-            return False, f"{a}: refused: {g.note or 'the remaining arms cannot carry the load'}"
-        self._set_mode(LEAVING)
-        return True, f"{a}: leaving the cooperative group (the coordinator ramps its share to zero)"
 
     def check_target(self, X: pin.SE3) -> None:
         """Raise InputError for a target that is non-finite or out of reach."""

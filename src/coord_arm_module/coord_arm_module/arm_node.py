@@ -16,7 +16,6 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
-from std_srvs.srv import SetBool
 
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
 from coord_common.cell import initial_joint_positions
@@ -120,7 +119,6 @@ class ArmModuleNode(Node):
         self.mode_pub = self.create_publisher(String, topic(a, "mode"), STATE_QOS)
         self._published_mode = None
         self._publish_mode()
-        self.create_service(SetBool, topic(a, "set_cooperative"), self._on_set_cooperative)
         self.create_subscription(PoseStamped, topic(a, "tool_target"), self._on_target, CONTROL_QOS)
         self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
         self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_SUB_QOS)
@@ -150,15 +148,6 @@ class ArmModuleNode(Node):
             if self._published_mode is not None:
                 self.get_logger().info(f"control mode {self._published_mode} -> {mode}")
             self._published_mode = mode
-
-    def _on_set_cooperative(self, req, resp):
-        resp.success, resp.message = self.core.request_cooperative(bool(req.data))
-        if resp.success:
-            self.get_logger().info(resp.message)
-        else:
-            self.get_logger().warning(resp.message)
-        self._publish_mode()
-        return resp
 
     def _on_target(self, msg: PoseStamped) -> None:
         try:

@@ -128,7 +128,7 @@ class DirectGraph:
             elif ev.action == "grasp":
                 self._grips.append((ev, out))
             else:
-                out.success, out.message = arm.request_cooperative(bool(ev.value))
+                out.success, out.message = self.coordinator.request_cooperative(ev.arm, bool(ev.value))
             self._publish_mode(ev.arm)
 
     def _truth(self, k: int) -> None:

@@ -28,6 +28,9 @@ from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_e
 from coord_coordinator.group import GroupMembership
 from coord_coordinator.sync import StepSync
 
+LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
+LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
+
 
 class CoordinatorCore:
     def __init__(self, scenario: Scenario, state_source: str = "contact_odom"):
@@ -40,6 +43,7 @@ class CoordinatorCore:
         self.body_of_arm = {a: tree.body_of(scenario.object.grasp_part(scenario.arms[a].grasp)) for a in self.all_arms}
         self.bodies = tree.bodies
         self.leave_max = scenario.modes.leave_utilization_max
+        self.leave_at_rest_s = scenario.modes.leave_at_rest_s
         self.estimator = make_estimator(state_source)
         self.state_source = state_source
         self.split = make_split(scenario)
@@ -54,6 +58,8 @@ class CoordinatorCore:
         self._base_P_of: dict[tuple[str, ...], np.ndarray] = {}  # P of each group before ramps
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
         self._last_accel: tuple[tuple[str, ...], np.ndarray] | None = None  # (group, a) commanded last
+        self._last_t = 0.0  # trajectory time of the last step computed
+        self._leave_flags_version, self._leave_flags_t = -1, 0.0
         self.last_estimate: tuple[int, np.ndarray, np.ndarray] | None = None  # (stamp, x, xd) of the last step
         self.clock = StepClock(scenario.dt)
         timing = scenario.coordinator
@@ -66,6 +72,8 @@ class CoordinatorCore:
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
+        # The load along the whole path (the object's, whichever arms carry it), once.
+        self._path_loads = self._law_for(tuple(self.all_arms)).path_loads(LEAVE_CHECK_PERIOD_S)
 
     # ------------------------------------------------------------------ the group's law
     @property
@@ -102,9 +110,10 @@ class CoordinatorCore:
         return self.group.leave_check(arm)
 
     def _leave_check(self, arm: str, rest: list[str]) -> tuple[bool, str]:
-        """The static load at the last estimated state is split over the rest with
-        their P, and each arm's capacity use sum_d |F_d| / alpha_d (a bound on its
-        joint torque use, 32) must stay under modes.leave_utilization_max."""
+        """The load of holding the object where it is, and of following the rest of the
+        path (M_o a_d + N_o, sampled every LEAVE_CHECK_PERIOD_S), is split over the rest
+        with their P; each arm's capacity use sum_d |F_d| / alpha_d (a bound on its joint
+        torque use, 32) must stay under modes.leave_utilization_max all along."""
         if not rest:
             return False, "no arm would be left to carry the object"
         orphans = self.parts_without_arm(rest)
@@ -120,26 +129,42 @@ class CoordinatorCore:
             return False, "no object state yet"
         law = self._law_for(tuple(rest))
         m: ObjectModel = law.model
+        P = self._base_P_of.get(tuple(rest), law.P)
         q, v = self._last_state
         m.update(q, np.zeros_like(v))
-        f = m.nonlinear_effects()  # the static load: gravity
-        P = self._base_P_of.get(tuple(rest), law.P)
-        F = weighted_pinv(m.grasp_map(), P) @ f + law.internal_force_command()[0]
-        worst, use = "", 0.0
-        for i, a in enumerate(rest):
-            u = float(np.sum(np.abs(F[6 * i : 6 * i + 6]) / np.maximum(self.alphas[a], 1e-9)))
-            if u > use:
-                worst, use = a, u
+        times, path, moving = self._path_loads
+        ahead = times >= self._last_t - 1e-9
+        # Columns: the static load where it is (gravity), then the rest of the path.
+        loads = np.column_stack([m.nonlinear_effects(), path[ahead].T])
+        F = weighted_pinv(m.grasp_map(), P) @ loads + law.internal_force_command()[0][:, None]
+        alpha = np.concatenate([np.maximum(self.alphas[a], 1e-9) for a in rest])
+        use_of = (np.abs(F) / alpha[:, None]).reshape(len(rest), 6, -1).sum(axis=1)  # arm x load
+        i, j = np.unravel_index(int(np.argmax(use_of)), use_of.shape)
+        who, use = rest[i], float(use_of[i, j])
+        what = "to hold the object" if j == 0 else f"at t = {times[ahead][j - 1]:.2f} s of the path"
         if use > self.leave_max:
             return False, (
-                f"without {arm}, {worst} would need {use:.0%} of its torque capacity to hold the object "
+                f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} "
                 f"(limit {self.leave_max:.0%})"
             )
-        return True, f"without {arm}, the most loaded arm ({worst}) would use {use:.0%} of its capacity"
+        # Out but still attached, the arm holds its pose until released: leave at rest.
+        t = self._last_t
+        until = t + self.scenario.modes.transition_s + self.leave_at_rest_s
+        if np.any(moving[(times >= t - LEAVE_CHECK_PERIOD_S) & (times <= until)]):
+            return False, (
+                f"the object moves on its path before t = {until:.2f} s (the ramp, modes.transition_s, "
+                "and modes.leave_at_rest_s to release): out of the group but still attached, "
+                f"{arm} would hold its pose against it"
+            )
+        return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
     # ------------------------------------------------------------------ inputs
     def on_mode(self, arm: str, mode: str) -> None:
         self.group.on_mode(arm, mode)
+
+    def request_cooperative(self, arm: str, cooperative: bool) -> tuple[bool, str]:
+        """`<arm>/set_cooperative`: (accepted, why), applied at the next stamp (docs/modes.md)."""
+        return self.group.request(arm, cooperative)
 
     def on_grasp_state(self, arm: str, grasped: bool) -> None:
         self.group.on_grasp_state(arm, grasped)
@@ -155,7 +180,6 @@ class CoordinatorCore:
         self.alphas[arm] = alpha
         if len(self.alphas) < len(self.all_arms):
             return False
-        self.group.update_leave_checks()
         members = self.group.members
         if self.weights_mode == "config" or not members:
             return False
@@ -216,7 +240,6 @@ class CoordinatorCore:
             return None  # multi-rate: not this step; the arms keep the newest command
         if self.group.apply_requests(ns):
             self._select()
-            self.group.update_leave_checks()
         members = self.group.members
         if not members or self.law is None:  # no group, or one that does not hold every part
             return None
@@ -233,11 +256,18 @@ class CoordinatorCore:
         # Trajectory time: from the start of the run, in the reference arm's stamps
         # (only differences of stamps are used: they may start anywhere).
         t = seconds(ns - self.sync.origin[ref])
+        self._last_t = t
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
         distribute = self.split.distributor(members, self.law)
         out = self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
         self._last_accel = (tuple(members), out.accel)
+        # The group's can_leave flags (advisory: a request is judged afresh), after the
+        # law so that its models are not disturbed: on a change, and every so often.
+        g = self.group
+        if g.version != self._leave_flags_version or t - self._leave_flags_t >= LEAVE_FLAGS_PERIOD_S:
+            g.update_leave_checks()
+            self._leave_flags_version, self._leave_flags_t = g.version, t
         return out
 
     def _compensate(self, q: np.ndarray, v: np.ndarray, t: float, members: list[str]):

@@ -26,7 +26,14 @@ from coord_common.distribution import (
     squeeze_request,
     weighted_pinv,
 )
-from coord_common.object_model import ObjectModel, root_acceleration_from_world, root_pose, root_world_velocity
+from coord_common.object_model import (
+    ObjectModel,
+    root_acceleration_from_world,
+    root_pose,
+    root_world_velocity,
+    state_from_world,
+)
+from coord_common.se3 import rotation_log
 from coord_common.trajectory import JointTrajectory, SE3Trajectory, joint_trajectory_of, pose_error
 
 # (G, P, f, psi, F_Ic) -> F with G F = f: a split of f other than G_P^+ f.
@@ -95,6 +102,32 @@ class CoordinatorLaw:
         ej, edj = q[7:] - dj.position, v[6:] - dj.velocity
         aj = dj.acceleration - self.joint_kv * edj - self.joint_kp * ej
         return np.concatenate([a, aj]), np.concatenate([e, ej]), np.concatenate([ed, edj])
+
+    def desired_state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q_d, v_d): the path's configuration and velocity at time t."""
+        d = self.trajectory.sample(t)
+        position = np.concatenate([d.position, rotation_log(d.rotation)])
+        velocity = np.concatenate([d.velocity, d.angular_velocity])
+        if self.joint_trajectory is not None:
+            dj = self.joint_trajectory.sample(t)
+            position, velocity = np.concatenate([position, dj.position]), np.concatenate([velocity, dj.velocity])
+        return state_from_world(position, velocity)
+
+    def path_load(self, t: float) -> tuple[np.ndarray, bool]:
+        """(f, moving): f = M_o a_d + N_o on the path at time t, what the arms must apply
+        as it is followed, and whether the path moves there (v_d or a_d nonzero)."""
+        q, v = self.desired_state(t)
+        a, _, _ = self.desired_acceleration(t, q, v)
+        self.model.update(q, v)
+        moving = bool(np.any(np.abs(v) > 1e-9) or np.any(np.abs(a) > 1e-9))
+        return self.model.mass_matrix() @ a + self.model.nonlinear_effects(), moving
+
+    def path_loads(self, period_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t_k, f(t_k), moving(t_k)): path_load every period_s from 0 to the end (included)."""
+        end = self.trajectory.end_time
+        times = np.append(np.arange(0.0, end, period_s), end)
+        loads, moving = zip(*(self.path_load(t) for t in times))
+        return times, np.array(loads), np.array(moving)
 
     def internal_force_command(self, pair_scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """F_Ic from the configured squeezes, projected onto null(G) (36)-(39);

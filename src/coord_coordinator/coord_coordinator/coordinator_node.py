@@ -17,6 +17,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
+from std_srvs.srv import SetBool
 
 from coord_common.arm_model import order_joint_state
 from coord_common.object_model import state_to_world
@@ -119,6 +120,10 @@ class CoordinatorNode(Node):
         self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
+        for a in self.names:  # membership is decided here, where the group is (docs/modes.md)
+            self.create_service(
+                SetBool, topic(a, "set_cooperative"), lambda req, resp, a=a: self._on_set_cooperative(a, req, resp)
+            )
         if self.core.split.arm_states is not None:
             for a in self.names:
                 self.create_subscription(
@@ -168,6 +173,14 @@ class CoordinatorNode(Node):
         except ValueError as exc:
             self.rejections.reject(f"{arm}/mode", exc)
         self._publish_group()
+
+    def _on_set_cooperative(self, arm: str, req, resp):
+        resp.success, resp.message = self.core.request_cooperative(arm, bool(req.data))
+        if resp.success:  # rclpy: one severity per logging call site
+            self.get_logger().info(resp.message)
+        else:
+            self.get_logger().warning(resp.message)
+        return resp
 
     def _on_grasp(self, arm: str, msg: Bool) -> None:
         self.core.on_grasp_state(arm, msg.data)

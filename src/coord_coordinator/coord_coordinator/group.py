@@ -46,28 +46,50 @@ class GroupMembership:
 
     # ------------------------------------------------------------------ requests
     def leave_check(self, arm: str) -> tuple[bool, str]:
-        rest = [a for a in self.members if a != arm and self.status[a] != LEAVING]
+        """Whether the group can do without `arm`, and those already leaving."""
+        rest = [
+            a
+            for a in self.members
+            if a != arm and self.status[a] != LEAVING and self._requests.get(a) not in ("leave", "drop")
+        ]
         return self._leave_check(arm, rest)
 
-    def on_mode(self, arm: str, mode: str) -> None:
-        """An arm's /<arm>/mode: joining (or cooperative) asks in, leaving asks out
-        with a ramp, independent means it is out already."""
+    def request(self, arm: str, cooperative: bool) -> tuple[bool, str]:
+        """`<arm>/set_cooperative`, decided here, where the group is: (accepted, why).
+        An accepted request is applied at the next stamp; a refused one changes nothing.
+        The reply is the truth: what is accepted happens."""
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
-        st = self.status[arm]
-        if mode in (JOINING, COOPERATIVE) and st == OUT:
+        st, pending = self.status[arm], self._requests.get(arm)
+        if cooperative:
+            if st in (JOINING, COOPERATIVE) or pending == "join":
+                return True, f"{arm}: already {st if st != OUT else 'joining'}"
+            if st == LEAVING or pending == "leave":
+                return False, f"{arm}: refused: leaving the group is in progress"
+            if not self.grasped[arm]:
+                return False, f"{arm}: refused: not grasping the object (close the gripper with {arm}/grasp first)"
             self._requests[arm] = "join"
-        elif mode == LEAVING and st in (JOINING, COOPERATIVE):
-            ok, note = self.leave_check(arm)
-            if ok:
-                self._requests[arm] = "leave"
-            else:  # the arm was told it could leave, but the group has changed since
-                self.notes[arm] = f"refused: {note}"
-                self.version += 1
-        elif mode == INDEPENDENT and st != OUT:
-            self._requests[arm] = "drop"
-        elif mode not in ARM_MODES:
+            return True, f"{arm}: joining the cooperative group"
+        if st == OUT and pending != "join":
+            return True, f"{arm}: already out of the group"
+        if st == LEAVING or pending == "leave":
+            return True, f"{arm}: already leaving"
+        if st == JOINING or pending == "join":
+            return False, f"{arm}: refused: joining is in progress; leave once cooperative"
+        ok, note = self.leave_check(arm)
+        if not ok:
+            return False, f"{arm}: refused: {note}"
+        self._requests[arm] = "leave"
+        return True, f"{arm}: leaving the cooperative group (its share ramps to zero): {note}"
+
+    def on_mode(self, arm: str, mode: str) -> None:
+        """An arm's own `<arm>/mode`: an arm that went independent by itself is out."""
+        if arm not in self.all_arms:
+            raise ValueError(f"unknown arm {arm!r}")
+        if mode not in ARM_MODES:
             raise ValueError(f"unknown mode {mode!r}")
+        if mode == INDEPENDENT and self.status[arm] != OUT and self._requests.get(arm) != "join":
+            self._requests[arm] = "drop"
 
     def on_grasp_state(self, arm: str, grasped: bool) -> None:
         if arm not in self.all_arms:

@@ -17,7 +17,7 @@ its arm's namespace <arm>). REP 103 frames, SI units:
   coordinator/internal_force        sensor_msgs/JointState       F_Ic commanded, 6 per arm, decimated
   /clock                            rosgraph_msgs/Clock          bridge, when a node needs sim time
 Mode switching (docs/modes.md):
-  <arm>/set_cooperative             std_srvs/SetBool             arm module service
+  <arm>/set_cooperative             std_srvs/SetBool             coordinator service (it decides the group)
   <arm>/tool_target                 geometry_msgs/PoseStamped    -> arm module (independent mode)
   <arm>/mode                        std_msgs/String              arm module, transient local depth 1
   <arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local depth 1

@@ -38,6 +38,12 @@ class ModesSpec:
         0.8,
         "a leave is refused if a remaining arm would need more of its capacity α (a fraction)",
     )
+    leave_at_rest_s: float = key(  # the path must be at rest this long after a leave ramp ends
+        Number("s", nonneg=True),
+        0.5,
+        "a leave is refused unless the path is at rest from the request to this long after the ramp "
+        "(the arm, out but still attached, holds its pose until released)",
+    )
     torque_step_bound_Nm: float = key(  # largest one-step torque change allowed around a switch (report check)
         Number("N·m", positive=True), 1.0, "the one-step torque change around a switch that the report checks"
     )
