@@ -78,7 +78,54 @@ def test_realtime_holds_when_the_coordinator_is_stale(transport):
     assert core.on_joint_state(0, q, v).mode == "hold"
     core.on_command(0, np.zeros(6), np.zeros(6))
     assert core.on_joint_state(5 * DT, q, v).mode == "cooperative"
-    assert core.on_joint_state(50 * DT, q, v).mode == "hold"
+    modes = [core.on_joint_state(k * DT, q, v).mode for k in range(6, 50)]
+    assert modes[:5] == ["cooperative"] * 5 and modes[-1] == "hold"  # older than 10 ms
+
+
+def test_one_future_stamp_never_becomes_the_reference(core):
+    """A joint state stamped +1000 s is held, not taken: the real stream goes on."""
+    q, v = np.full(core.n, 0.1), np.zeros(core.n)
+    core.on_command(0, np.zeros(6), np.zeros(6))
+    core.on_joint_state(0, q, v)
+    with pytest.raises(InputError, match="max_ahead_steps"):
+        core.on_joint_state(1000 * 10**9, q, v)
+    for k in range(1, 4):
+        assert core.on_joint_state(k * DT, q, v).mode == "cooperative"  # with the command of k - 1
+        core.on_command(k * DT, np.zeros(6), np.zeros(6))
+    assert core.stamps.rejected == 1 and core.stamps.jumps == 0
+    # A driver that really skipped ahead: taken once the next ones continue from it.
+    with pytest.raises(InputError):
+        core.on_joint_state(100 * DT, q, v)
+    with pytest.raises(InputError):
+        core.on_joint_state(101 * DT, q, v)
+    assert core.on_joint_state(102 * DT, q, v) is None and core.stamps.jumps == 1  # taken: waits for its command
+    assert core.on_command(101 * DT, np.zeros(6), np.zeros(6)).mode == "cooperative"
+
+
+def test_implausible_joint_states_are_rejected(core):
+    q, v = np.full(core.n, 0.1), np.zeros(core.n)
+    bad = q.copy()
+    bad[1] = 1e3
+    with pytest.raises(InputError, match="outside its limits"):
+        core.on_joint_state(0, bad, v)
+    fast = v.copy()
+    fast[0] = 1e3
+    with pytest.raises(InputError, match="faster than"):
+        core.on_joint_state(0, q, fast)
+    assert core.last_state_ns is None  # nothing of them was taken
+
+
+def test_a_command_asking_for_an_absurd_torque_is_not_used(core):
+    """psi of 1e12: rejected, the last plausible command used instead: no torque step."""
+    q, v = np.full(core.n, 0.1), np.zeros(core.n)
+    core.on_command(0, np.zeros(6), np.zeros(6))
+    good = core.on_joint_state(0, q, v)
+    core.on_joint_state(DT, q, v)
+    core.on_command(DT, np.full(6, 1e12), np.zeros(6))
+    res = core.on_joint_state(2 * DT, q, v)
+    assert res.mode == "cooperative" and "torque_reject_factor" in res.rejected
+    np.testing.assert_allclose(res.tau, good.tau, atol=1e-9)  # the same state, the last plausible command
+    assert core.rejected_commands == 1
 
 
 def test_non_finite_law_output_never_leaves_the_module(core):

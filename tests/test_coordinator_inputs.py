@@ -118,3 +118,45 @@ def test_capacity_complement_weights(transport):
     core.on_contact("left", 0, X["left"], np.zeros(6))
     out = core.on_contact("right", 0, X["right"], np.zeros(6))
     assert out.f_s[2] > out.f_s[8]  # the left arm, with more capacity, weighs less in P: it carries more
+
+
+def _step(core, scn, ns, X, twist=None, only=None):
+    out = None
+    for a in scn.arms:
+        if only is None or a in only:
+            out = core.on_contact(a, ns, X[a], np.zeros(6) if twist is None else twist) or out
+    return out
+
+
+def test_two_future_stamps_never_become_the_reference(transport):
+    """Two contact states stamped +1000 s are held, not taken; the step goes on."""
+    core = CoordinatorCore(transport)
+    X = {a: initial_grasp_pose(transport, a) for a in transport.arms}
+    dt = core.clock.dt_ns
+    assert _step(core, transport, 0, X) is not None
+    for _ in range(2):
+        with pytest.raises(ValueError, match="max_ahead_steps"):
+            core.on_contact("left", 1000 * 10**9, X["left"], np.zeros(6))
+    for k in range(1, 4):
+        assert _step(core, transport, k * dt, X) is not None
+    assert core.sync.origin["left"] == 0 and core.contact_stamps["left"].rejected == 2
+
+
+def test_an_implausible_contact_state_is_replaced_by_its_prediction(transport):
+    """A contact state at 1e12 m (or one that jumped) is not used: the step is formed
+    with that arm's state carried on from its last plausible one."""
+    core = CoordinatorCore(transport)
+    X = {a: initial_grasp_pose(transport, a) for a in transport.arms}
+    dt = core.clock.dt_ns
+    ref = _step(core, transport, 0, X)
+    far = dict(X, left=pin.SE3(X["left"].rotation, np.array([1e12, 0.0, 0.0])))
+    out = _step(core, transport, dt, far)
+    assert out is not None and core.rejected_contacts == {"left": 1}
+    assert core.input_rejections[0][0] == "left/contact_state" and "reach" in core.input_rejections[0][1]
+    np.testing.assert_allclose(out.f_s, ref.f_s, atol=1e-6)  # as if the left state had been X again
+    jumped = dict(X, left=pin.SE3(X["left"].rotation, X["left"].translation + np.array([0.0, 0.0, 0.05])))
+    _step(core, transport, 2 * dt, jumped)
+    assert core.rejected_contacts == {"left": 2} and "last accepted position" in core.input_rejections[-1][1]
+    fast = np.array([10.0, 0, 0, 0, 0, 0])
+    _step(core, transport, 3 * dt, X, fast, only=["left"])
+    assert core.rejected_contacts == {"left": 3} and "moving at" in core.input_rejections[-1][1]

@@ -201,10 +201,11 @@ def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
         pubs[a].publish(Float64MultiArray(data=good))
     spin_for(ex, 0.2)
     np.testing.assert_array_equal(node.driver.arms["left"].command, good)
-    for bad in ([1.0] * 6, [float("nan")] + [0.0] * 6, [float("inf")] * 7):
+    # Malformed, non-finite, or far beyond the arm's limits (input_checks.torque_reject_factor).
+    for bad in ([1.0] * 6, [float("nan")] + [0.0] * 6, [float("inf")] * 7, [1e12] * 7):
         pubs["left"].publish(Float64MultiArray(data=bad))
     spin_for(ex, 0.3)
-    assert node.rejections.by_topic == {"left/effort_controller/commands": 3}
+    assert node.rejections.by_topic == {"left/effort_controller/commands": 4}
     np.testing.assert_array_equal(node.driver.arms["left"].command, good)
     assert node.missed_steps >= 1  # no arm module: the timeout steps on
     assert states and states[-1].name == node.joint_names["left"]

@@ -82,7 +82,7 @@ def test_handover_from_the_launch_script(tmp_path):
     assert [g["members"] for g in r["group_history"]][-1] == ["right", "front"]
 
 
-def _cell(path: str):
+def _cell(path: str, overrides: list[str] = ()):
     """A scenario's cell without its sequencer: bridge, coordinator, arm modules."""
     from coord_arm_module.arm_node import ArmModuleNode
     from coord_coordinator.coordinator_node import CoordinatorNode
@@ -91,6 +91,8 @@ def _cell(path: str):
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     common = [Parameter("scenario_file", value=path)]
+    if overrides:
+        common.append(Parameter("overrides", value=list(overrides)))
     nodes = {"coordinator": CoordinatorNode(context=ctx, parameter_overrides=common)}
     for a in load_scenario(path).arm_names:
         params = common + [Parameter("arm", value=a)]
@@ -108,7 +110,8 @@ def _cell(path: str):
 
 @pytest.fixture
 def cell():
-    yield from _cell(HANDOVER)
+    # A box one iiwa can carry alone along the rest of the path (the leave check covers it).
+    yield from _cell(HANDOVER, ["object.mass=4.0"])
 
 
 @pytest.fixture
@@ -182,9 +185,11 @@ def test_service_round_trips_and_refusals(cell):
     assert spin_until(ex, lambda: coord.core.members == ["left", "right"])
     assert spin_until(ex, lambda: group.get("members", {}).get("left", {}).get("status") == "cooperative")
     group_core = coord.core.group
-    assert spin_until(ex, lambda: group_core.status["right"] == "cooperative" and group_core.can_leave["right"])
+    assert spin_until(ex, lambda: group_core.status["right"] == "cooperative" and group_core.can_leave["right"]), (
+        group_core._leave_note
+    )
 
-    # One iiwa can hold the 10 kg box: the right one may leave; then the last may not.
+    # One iiwa can carry the 4 kg box: at rest, the right one may leave; then the last may not.
     r = call(ex, probe, "/right/set_cooperative", False)
     assert r.success, r.message
     assert spin_until(ex, lambda: coord.core.members == ["left"])

@@ -139,7 +139,8 @@ def _contacts(scn, core, ns, arms):
 
 def test_coordinator_group_membership_and_ramps():
     # Heavier than the scenario's box: here the capacities are those of the start poses.
-    scn = load_scenario(scenario_path("handover"), ["object.mass=15.0"])
+    # Stamps here leap whole ramps ahead: the stamp guard is widened for that.
+    scn = load_scenario(scenario_path("handover"), ["object.mass=15.0", "input_checks.max_ahead_steps=1000000"])
     core = _coordinator_with_capacities(scn)
     arms = scn.arm_names
     assert core.members == []
@@ -220,9 +221,10 @@ def test_all_cooperative_scenarios_are_unchanged_by_modes(transport):
     assert core.group.changes == [] and core.group.version == 0
 
 
-def test_leave_replies_are_the_truth(transport):
+def test_leave_replies_are_the_truth():
     """A reply of success means it happens; anything the coordinator would not carry
     out is refused in the reply (issue 17)."""
+    transport = load_scenario(scenario_path("two_arm_transport"), ["input_checks.max_ahead_steps=1000000"])
     core = _coordinator_with_capacities(transport)
     arms = transport.arm_names
     _contacts(transport, core, 0, arms)

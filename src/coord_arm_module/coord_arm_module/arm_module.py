@@ -26,6 +26,7 @@ from coord_common.arm_law import arm_torques, hold_torque, posture_gains, resolv
 from coord_common.arm_model import ArmModel, order_joint_state
 from coord_common.config import ModesSpec, Scenario
 from coord_common.distribution import capacity_alpha
+from coord_common.input_checks import JointStateBounds, StampGuard, torque_plausible
 from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
@@ -39,6 +40,7 @@ class StepResult:
     tau: np.ndarray
     mode: str  # the law used: cooperative (44), independent (46) or hold
     reason: str = ""
+    rejected: str = ""  # the command this step was to use, rejected (why); the last plausible one used
 
 
 @dataclass
@@ -107,6 +109,13 @@ class ArmModuleCore:
         self.out_from_ns: int | None = None  # the coordinator dropped this arm from this stamp
         self.move: SE3Trajectory | None = None  # independent mode: the move to the target
         self._ik = ArmModel(spec, scenario.gravity)  # reach checks, without touching the live model
+        # Input checks (docs/safety.md): stamps, joint states, and the torque a command asks for.
+        checks = scenario.input_checks
+        self.stamps = StampGuard(self.dt_ns, checks)
+        self.joint_bounds = JointStateBounds(self.model, checks)
+        self.torque_factor = checks.torque_reject_factor
+        self._plausible_command: tuple[np.ndarray, np.ndarray] | None = None  # the last one used
+        self.rejected_commands = 0  # commands whose torque was implausible (the last plausible one used)
 
     # ------------------------------------------------------------------ inputs
     def parse_joint_state(self, names: list[str], position, velocity) -> tuple[np.ndarray, np.ndarray]:
@@ -125,6 +134,8 @@ class ArmModuleCore:
                 f"coordinator command stamped {stamp_ns} ns is from the future "
                 f"(latest joint state {self.last_state_ns} ns)"
             )
+        if stamp_ns in self.commands:  # one command per stamp: a second never displaces the first
+            raise InputError(f"a second coordinator command stamped {stamp_ns} ns (the first is kept)")
         self.commands[stamp_ns] = (psi, f_s)
         if self.control_mode == JOINING:
             self._set_mode(COOPERATIVE)  # the coordinator has taken this arm in
@@ -140,8 +151,11 @@ class ArmModuleCore:
 
     def on_joint_state(self, stamp_ns: int, q: np.ndarray, v: np.ndarray) -> StepResult | None:
         """A new state; returns the torque now, or None while (lockstep) its command is awaited."""
-        if self.last_state_ns is not None and stamp_ns <= self.last_state_ns:
-            raise InputError(f"joint_states stamped {stamp_ns} ns is not newer than {self.last_state_ns} ns")
+        why = self.joint_bounds.check(q, v)
+        if why is None:
+            why = self.stamps.check(stamp_ns)
+        if why is not None:
+            raise InputError(f"joint state: {why}")
         self.prev_state_ns, self.last_state_ns = self.last_state_ns, stamp_ns
         # Kinematics of this state now: the contact state is sent before any wait.
         self.model.update(q, v)
@@ -289,11 +303,26 @@ class ArmModuleCore:
             self.command_ages[age] = self.command_ages.get(age, 0) + 1
         self.q_hold = q.copy()
         tau, tau_m = arm_torques(self.model, psi, f_s, self.posture)
-        if not np.all(np.isfinite(tau)):
-            return self._hold(q, v, "law gave a non-finite torque")
+        why = torque_plausible(tau, self.model.torque_limits, self.torque_factor)
+        rejected = ""
+        if why is not None:  # not clipped into use: this step takes the last plausible command
+            self.rejected_commands += 1
+            rejected = f"command stamped {cmd_ns} ns: {why}"
+            if self._plausible_command is None:
+                res = self._hold(q, v, "no plausible coordinator command yet")
+                res.rejected = rejected
+                return res
+            psi, f_s = self._plausible_command
+            tau, tau_m = arm_torques(self.model, psi, f_s, self.posture)
+            if torque_plausible(tau, self.model.torque_limits, self.torque_factor) is not None:
+                res = self._hold(q, v, "the last plausible command is no longer plausible here")
+                res.rejected = rejected
+                return res
+        else:
+            self._plausible_command = cmd
         self.tau_m = tau_m
         self.mode = COOPERATIVE
-        return StepResult(tau, COOPERATIVE)
+        return StepResult(tau, COOPERATIVE, rejected=rejected)
 
     def _hold(self, q, v, reason: str) -> StepResult:
         if self.mode != HOLD:

@@ -32,7 +32,7 @@ from coord_ros.params import (
     positive,
     settle,
 )
-from coord_ros.peers import PeerGate
+from coord_ros.peers import PeerGate, TopicSpeakers
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
@@ -102,10 +102,15 @@ class ArmModuleNode(Node):
         self._capacity.header.frame_id = WORLD_FRAME
         self._states = 0
         # The control path as CDR bytes (coord_ros.cdr): no rclpy message objects per step.
-        self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS, raw=True)
+        js_sub = self.create_subscription(
+            JointState, topic(a, "joint_states"), self._on_joint_state, CONTROL_QOS, raw=True
+        )
         self.command_sub = self.create_subscription(
             JointState, topic(a, "command"), self._on_command, CONTROL_QOS, raw=True
         )
+        # Who may speak (docs/safety.md): one driver, one coordinator.
+        self._js_speakers = TopicSpeakers(self, js_sub)
+        self._command_speakers = TopicSpeakers(self, self.command_sub)
         self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
         self._contact = contact_state_encoder()
         self._pending_since = None
@@ -120,8 +125,10 @@ class ArmModuleNode(Node):
         self._published_mode = None
         self._publish_mode()
         self.create_subscription(PoseStamped, topic(a, "tool_target"), self._on_target, CONTROL_QOS)
-        self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
-        self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_SUB_QOS)
+        grasp_sub = self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
+        group_sub = self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_SUB_QOS)
+        self._grasp_speakers = TopicSpeakers(self, grasp_sub, strict=True)
+        self._group_speakers = TopicSpeakers(self, group_sub, owner="coordinator", strict=True)
         self.create_timer(0.01, self._poll)
 
     # ------------------------------------------------------------------ start and timeouts
@@ -160,10 +167,19 @@ class ArmModuleNode(Node):
             return
         self.get_logger().info(f"moving to the tool target in {T:.2f} s")
 
+    def _spoken_by_owner(self, speakers: TopicSpeakers, what: str, consequence: str) -> bool:
+        if speakers.trusted():
+            return True
+        self.rejections.reject(what, speakers.why_not(), consequence)
+        return False
+
     def _on_grasp_state(self, msg: Bool) -> None:
-        self.core.on_grasp_state(msg.data)
+        if self._spoken_by_owner(self._grasp_speakers, f"{self.arm}/grasp_state", "the gripper state stays as it was"):
+            self.core.on_grasp_state(msg.data)
 
     def _on_group(self, msg: DiagnosticArray) -> None:
+        if not self._spoken_by_owner(self._group_speakers, "coordinator/group", "the arm keeps its mode"):
+            return
         try:
             ns, group = msg_to_group(msg)
         except ValueError as exc:
@@ -181,6 +197,8 @@ class ArmModuleNode(Node):
         self.rejections.reject(what, exc, "the last safe command stays in force")
 
     def _on_joint_state(self, data: bytes) -> None:
+        if not self._spoken_by_owner(self._js_speakers, f"{self.arm}/joint_states", "no torque sent for it"):
+            return
         try:
             ns, _, names, position, velocity, _ = self._js_decoder.decode(data)
             q, v = self.core.parse_joint_state(names, position, velocity)
@@ -204,6 +222,8 @@ class ArmModuleNode(Node):
         self._send(res)
 
     def _on_command(self, data: bytes) -> None:
+        if not self._spoken_by_owner(self._command_speakers, f"{self.arm}/command", "the last safe command stays"):
+            return
         try:
             ns, psi, f_s = decode_command(self._command_decoder, data)
             res = self.core.on_command(ns, psi, f_s)
@@ -218,6 +238,8 @@ class ArmModuleNode(Node):
         if res is None or self.cmd_pub is None:
             return
         self._pending_since = None
+        if res.rejected:
+            self.rejections.reject(f"{self.arm}/command", res.rejected, "the last plausible command used")
         if res.mode != self._last_mode:
             text = f"mode {res.mode}" + (f": {res.reason}" if res.reason else "")
             if res.mode == HOLD:

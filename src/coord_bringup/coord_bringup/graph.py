@@ -94,12 +94,14 @@ def run_in_process(
     extra: dict | None = None,
     inspect: Callable[[dict], None] | None = None,
     record: bool = True,
+    during: Callable[[dict], None] | None = None,
 ) -> dict | None:
     """Run the whole graph in this process and return its report (evaluated from the
     nodes' recordings, as after a multi-process run; None without `record`).
     `extra` maps a node name (sim_bridge, coordinator, arm_module_<arm>, ...) to
     more parameters; `inspect`, if given, is called with the nodes by name once the
-    run is over (before they are destroyed), for tests that look inside."""
+    run is over (before they are destroyed), for tests that look inside; `during`,
+    if given, between executor cycles while it runs (fault injection in tests)."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -135,7 +137,13 @@ def run_in_process(
         executor = make_executor(context)
         for n in nodes.values():
             executor.add_node(n)
-        executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
+        if during is None:
+            executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
+        else:
+            end = time.monotonic() + timeout_s
+            while not bridge.finished.done() and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+                during(nodes)
         if not bridge.done:
             raise TimeoutError(f"the graph did not finish within {timeout_s} s (step {bridge.k})")
         end = time.monotonic() + 0.2  # the last commands and group notices

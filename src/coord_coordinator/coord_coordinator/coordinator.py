@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from coord_common.config import Scenario
 from coord_common.distribution import capacity_weights, weighted_pinv
+from coord_common.input_checks import ContactStateBounds, StampGuard
 from coord_common.object_model import ObjectModel
 from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator_law import (
@@ -70,6 +71,11 @@ class CoordinatorCore:
         self.last_stamp: int | None = None  # the reference stamp of the last step formed
         self.step_stamps: dict[str, int] = {}  # each arm's stamp in the last step formed
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
+        # Input checks (docs/safety.md): each arm's contact stamps and values.
+        self.contact_stamps = {a: StampGuard(self.clock.dt_ns, scenario.input_checks) for a in self.all_arms}
+        self.contact_bounds = {a: ContactStateBounds(scenario, a) for a in self.all_arms}
+        self.rejected_contacts: dict[str, int] = {}  # implausible contact states, replaced by a prediction
+        self.input_rejections: list[tuple[str, str]] = []  # (topic, why), for the node to log and drain
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
         # The load along the whole path (the object's, whichever arms carry it), once.
@@ -212,7 +218,21 @@ class CoordinatorCore:
         """An arm's contact state; returns psi and F_s once a step is complete (and due)."""
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
+        why = self.contact_stamps[arm].check(ns)
+        if why is not None:
+            raise ValueError(f"{arm}: contact state {why}")
         needed = self.group.needed()
+        bounds = self.contact_bounds[arm]
+        why = bounds.check(ns, X, twist)
+        if why is not None:
+            # Not used: the step is formed with this arm's state predicted from its
+            # last plausible one, so that the others' states of the step still count.
+            predicted = bounds.predicted(ns)
+            self.rejected_contacts[arm] = self.rejected_contacts.get(arm, 0) + 1
+            self.input_rejections.append((f"{arm}/contact_state", why))
+            if predicted is None:
+                return None
+            X, twist = predicted
         try:
             self.sync.add(arm, ns, (X, twist), needed=arm in needed)
         except ValueError as exc:

@@ -34,6 +34,7 @@ from coord_ros.params import (
     one_of,
     positive,
 )
+from coord_ros.peers import TopicSpeakers
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
@@ -108,15 +109,25 @@ class CoordinatorNode(Node):
         for a in self.names:
             self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
             self._contact_decoder[a] = JointStateDecoder()
-            self.create_subscription(
+        # Who may speak (docs/safety.md): each arm's own module, one gripper per arm.
+        self._speakers: dict[str, TopicSpeakers] = {}
+        for a in self.names:
+            sub = self.create_subscription(
                 JointState, topic(a, "contact_state"), lambda m, a=a: self._on_contact(a, m), CONTROL_QOS, raw=True
             )
+            self._speakers[topic(a, "contact_state")] = TopicSpeakers(self, sub)
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
-            self.create_subscription(
+            module = f"arm_module_{a}"
+            sub = self.create_subscription(
                 WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
             )
-            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_SUB_QOS)
-            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS)
+            self._speakers[topic(a, "capacity")] = TopicSpeakers(self, sub, owner=module, strict=True)
+            sub = self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_SUB_QOS)
+            self._speakers[topic(a, "mode")] = TopicSpeakers(self, sub, owner=module, strict=True)
+            sub = self.create_subscription(
+                Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS
+            )
+            self._speakers[topic(a, "grasp_state")] = TopicSpeakers(self, sub, strict=True)
         self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
@@ -150,15 +161,30 @@ class CoordinatorNode(Node):
             self._rec_estimate = rec.channel(OBJECT_ESTIMATE, JointState, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
+    def _spoken_by_owner(self, name: str, consequence: str = "") -> bool:
+        speakers = self._speakers[name]
+        if speakers.trusted():
+            return True
+        self.rejections.reject(name, speakers.why_not(), consequence)
+        return False
+
     def _on_contact(self, arm: str, data: bytes) -> None:
+        if not self._spoken_by_owner(topic(arm, "contact_state")):
+            return
         try:
             out = self.core.on_contact(arm, *decode_contact_state(self._contact_decoder[arm], data))
         except ValueError as exc:
             self.rejections.reject(f"{arm}/contact_state", exc)
             return
+        finally:
+            for what, why in self.core.input_rejections:
+                self.rejections.reject(what, why, "the step used its state predicted from the last plausible one")
+            self.core.input_rejections.clear()
         self._publish(out)
 
     def _on_capacity(self, arm: str, msg: WrenchStamped) -> None:
+        if not self._spoken_by_owner(topic(arm, "capacity")):
+            return
         try:
             changed = self.core.on_capacity(arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
             self._publish_group()
@@ -168,6 +194,8 @@ class CoordinatorNode(Node):
             self.rejections.reject(f"{arm}/capacity", exc)
 
     def _on_mode(self, arm: str, msg: String) -> None:
+        if not self._spoken_by_owner(topic(arm, "mode"), "the group stays as it was"):
+            return
         try:
             self.core.on_mode(arm, msg.data)
         except ValueError as exc:
@@ -183,7 +211,8 @@ class CoordinatorNode(Node):
         return resp
 
     def _on_grasp(self, arm: str, msg: Bool) -> None:
-        self.core.on_grasp_state(arm, msg.data)
+        if self._spoken_by_owner(topic(arm, "grasp_state"), "the group stays as it was"):
+            self.core.on_grasp_state(arm, msg.data)
 
     def _publish_group(self) -> None:
         group = self.core.group
@@ -264,7 +293,6 @@ class CoordinatorNode(Node):
             self.err_pub.publish(self._err)
             if estimate is not None:
                 self.estimate_pub.publish(estimate)
-
 
     def destroy_node(self):
         self.rec.close()

@@ -315,6 +315,11 @@ def build_report(
             "command_age_steps": sim.get("command_age_steps"),
         },
     )
+    steps = evaluator.log.arrays()["torque_step"]
+    t = evaluator.log.arrays()["t"]
+    after_start = np.isfinite(steps) & (t > 0.01)  # not the first commands, from rest
+    # The largest one-step change of any joint's commanded torque over the run.
+    report["max_torque_step_Nm"] = float(steps[after_start].max()) if after_start.any() else None
     if scenario.object.joint_names:
         report.update(estimate_metrics(scenario, evaluator.estimate_rows))
     if scenario.schedule:

@@ -26,3 +26,60 @@ class PeerGate:
             self.open = True
             return True
         return False
+
+
+class TopicSpeakers:
+    """Who speaks on a subscription's topic, against who may: its owner alone.
+
+    rclpy gives no publisher GID with a message, so without DDS security (SROS2
+    access control) a message's sender cannot be told from the message itself. What
+    can be known is who publishes on the topic. It is as it should be while it has
+    exactly one publisher (and, when `owner` is given, that publisher is the node of
+    that name in this node's namespace). The publisher count is read per message
+    (under a microsecond); the graph is queried only when it changes.
+
+    State topics that change modes or membership are `strict`: nothing on them is used
+    while a stranger publishes. On control topics a stranger is reported once per
+    change, and each message is still checked on its own: they cannot be told apart
+    from the owner's, and blocking the topic would stop the loop (docs/safety.md)."""
+
+    def __init__(self, node, subscription, owner: str | None = None, strict: bool = False):
+        self.node, self.sub, self.strict = node, subscription, strict
+        ns = node.get_namespace().rstrip("/")
+        self.owner = None if owner is None else f"{ns}/{owner}"
+        self._count: int | None = None
+        self._alone = True
+        self.speakers: list[str] = []  # fully qualified names of the publishers, at the last change
+        self.stranger_seen = 0  # times a stranger was found speaking
+
+    def alone(self) -> bool:
+        """Whether the owner is the topic's only publisher (as far as the graph tells)."""
+        n = self.sub.get_publisher_count()
+        if n != self._count:
+            was = self._alone
+            self._alone = self._judge(n)
+            if was and not self._alone:
+                self.stranger_seen += 1
+                self.node.get_logger().error(f"{self.sub.topic_name}: {self.why_not()}")
+            elif self._alone and not was:
+                self.node.get_logger().info(f"{self.sub.topic_name}: its owner is its only publisher again")
+        return self._alone
+
+    def trusted(self) -> bool:
+        """Whether a message on the topic may be used (a strict topic: only while alone)."""
+        return self.alone() or not self.strict
+
+    def _judge(self, n: int) -> bool:
+        infos = self.node.get_publishers_info_by_topic(self.sub.topic_name)
+        self.speakers = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        if len(self.speakers) == n:  # the graph has caught up with the match count: final
+            self._count = n
+        if n > 1:
+            return False
+        return self.owner is None or not self.speakers or self.speakers == [self.owner]
+
+    def why_not(self) -> str:
+        who = ", ".join(self.speakers) or "unknown nodes"
+        want = self.owner or "one publisher"
+        then = "ignored while so" if self.strict else "each message still checked on its own"
+        return f"{len(self.speakers)} publishers ({who}) where only {want} may speak: {then}"

@@ -25,6 +25,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
+from coord_common.input_checks import torque_plausible
 from coord_common.stamps import StepClock
 from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
 from coord_ros.params import (
@@ -38,7 +39,7 @@ from coord_ros.params import (
     positive,
     settle,
 )
-from coord_ros.peers import PeerGate
+from coord_ros.peers import PeerGate, TopicSpeakers
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
@@ -149,6 +150,8 @@ class SimBridgeNode(Node):
         self.published_step = -1  # the newest state published
         self.received: set[str] = set()
         self._js_msgs = {}
+        self._torque_limits = {a: self.cell.arms[a]["limits"] for a in self.names}
+        self._command_speakers: dict[str, TopicSpeakers] = {}
         for a in self.names:
             self.js_pub[a] = self.create_publisher(JointState, topic(a, "joint_states"), CONTROL_QOS)
             self.cmd_sub[a] = self.create_subscription(
@@ -158,6 +161,7 @@ class SimBridgeNode(Node):
                 CONTROL_QOS,
                 raw=True,  # CDR bytes (coord_ros.cdr): no rclpy message objects per step
             )
+            self._command_speakers[a] = TopicSpeakers(self, self.cmd_sub[a])  # one controller per arm
             self.wrench_pub[a] = self.create_publisher(WrenchStamped, topic(a, "grasp_wrench_truth"), CONTROL_QOS)
             self.create_service(SetBool, topic(a, "grasp"), lambda req, resp, a=a: self._on_grasp(a, req, resp))
             self.grasp_pub[a] = self.create_publisher(Bool, topic(a, "grasp_state"), LATCHED_QOS)
@@ -233,6 +237,7 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ io
     def _on_command(self, arm: str, data: bytes) -> None:
+        """An arm module's effort command: checked as a driver would, then kept."""
         try:
             tau = decode_float64_array(data)
         except CdrError as exc:
@@ -245,8 +250,10 @@ class SimBridgeNode(Node):
             problem = f"{len(tau)} values for {n} joints"
         elif not np.all(np.isfinite(tau)):
             problem = "non-finite values"
-        else:
-            problem = None
+        else:  # as a driver's limits: far beyond them is a fault, not a command to clip
+            problem = torque_plausible(tau, self._torque_limits[arm], self.scenario.input_checks.torque_reject_factor)
+        if problem is None and not self._command_speakers[arm].trusted():
+            problem = self._command_speakers[arm].why_not()
         if problem:
             self.rejections.reject(
                 f"{arm}/effort_controller/commands", problem, "the last safe command stays in force"

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coord_common.config.arms import ARMS, ArmSpec
+from coord_common.config.checks import INPUT_CHECKS, InputChecksSpec
 from coord_common.config.control import (
     CONTROLLER,
     COORDINATOR,
@@ -52,6 +53,7 @@ class Scenario:
     schedule: tuple[EventSpec, ...] = ()
     raw: dict = field(repr=False, default_factory=dict)
     coordinator: CoordinatorSpec = field(default_factory=CoordinatorSpec)
+    input_checks: InputChecksSpec = field(default_factory=InputChecksSpec)
 
     @property
     def arm_names(self) -> list[str]:
@@ -101,6 +103,7 @@ ROOT = Section(
         "sim": Key(SIM, {}, "the simulator"),
         "distribution": Key(DISTRIBUTION, {}, "the load distribution"),
         "modes": Key(MODES, {}, "mode switching (45)–(46), docs/modes.md"),
+        "input_checks": Key(INPUT_CHECKS, {}, "bounds on the stamps and values of every input (docs/safety.md)"),
         "environment": Key(ENVIRONMENT, {}, "static things in the cell"),
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
     },
@@ -136,6 +139,7 @@ def parse_scenario(
         tuple(sorted(v["schedule"], key=lambda ev: ev.time)),
         raw,
         v["coordinator"],
+        v["input_checks"],
     )
 
 
