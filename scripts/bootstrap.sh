@@ -57,7 +57,32 @@ coord_bootstrap() {
   export AMENT_PREFIX_PATH="$COORD_ROOT/install:$COORD_VENV"
   export PYTHONPATH="$COORD_ROOT/install/lib/$site/site-packages${PYTHONPATH:+:$PYTHONPATH}"
   export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-  # A per-run domain so that parallel runs on one machine never cross-talk.
-  export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 1 ))}"
   export COORD_ROOT
+  # A domain of this run's own, so that parallel runs on one machine never cross-talk.
+  # A domain given (or inherited from the run that started this one) is kept.
+  if [ -z "${ROS_DOMAIN_ID:-}" ]; then coord_pick_domain || return 1; fi
+}
+
+# Take the first domain, from one that depends on this shell's PID, whose lock this
+# shell can hold (released when it and its children end) and on which no DDS
+# participant answers (coord_ros.domain). Another run of this project thus never gets
+# the same one, and neither does a domain someone else is using.
+coord_pick_domain() {
+  local lock_dir="${TMPDIR:-/tmp}/coord_ros_domains" start=$(( ${COORD_DOMAIN_START:-$$} % 100 )) i d fd
+  mkdir -p "$lock_dir"
+  for i in $(seq 0 99); do
+    d=$(( (start + i) % 100 + 1 ))
+    if command -v flock >/dev/null 2>&1; then
+      exec {fd}>>"$lock_dir/$d.lock" || continue
+      if ! flock -n "$fd"; then exec {fd}>&-; continue; fi
+    fi
+    if ! "$COORD_VENV/bin/python" -m coord_ros.domain busy "$d" 2>/dev/null; then
+      export ROS_DOMAIN_ID="$d"
+      return 0
+    fi
+    _log "ROS domain $d is in use: trying the next"
+    [ -n "${fd:-}" ] && exec {fd}>&-
+  done
+  _log "no free ROS domain in 1-100: set ROS_DOMAIN_ID"
+  return 1
 }
