@@ -19,6 +19,7 @@ from coord_common.config.overrides import apply_overrides
 from coord_common.config.pose import PoseSpec
 from coord_common.config.robots import RobotSpec, load_robots
 from coord_common.config.scenario import Scenario, load_scenario, parse_scenario
+from coord_common.config.verdict import VerdictSpec
 from coord_common.config.waypoints import WaypointSpec
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "SqueezeSpec",
     "TableSpec",
     "TargetSpec",
+    "VerdictSpec",
     "WaypointSpec",
     "apply_overrides",
     "box_inertia",

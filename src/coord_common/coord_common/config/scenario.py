@@ -24,6 +24,7 @@ from coord_common.config.overrides import apply_overrides
 from coord_common.config.readers import Context, Number, String, Vector
 from coord_common.config.robots import DEFAULT_REGISTRY, RegistryFile, default_registry
 from coord_common.config.schema import Computed, Key, Section
+from coord_common.config.verdict import VERDICT, VerdictSpec
 from coord_common.config.waypoints import TRAJECTORY, WaypointSpec
 from coord_common.config.yaml_io import read_mapping_file
 
@@ -52,6 +53,7 @@ class Scenario:
     schedule: tuple[EventSpec, ...] = ()
     raw: dict = field(repr=False, default_factory=dict)
     coordinator: CoordinatorSpec = field(default_factory=CoordinatorSpec)
+    verdict: VerdictSpec = field(default_factory=VerdictSpec)
 
     @property
     def arm_names(self) -> list[str]:
@@ -103,6 +105,7 @@ ROOT = Section(
         "modes": Key(MODES, {}, "mode switching (45)–(46), docs/modes.md"),
         "environment": Key(ENVIRONMENT, {}, "static things in the cell"),
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
+        "verdict": Key(VERDICT, {}, "when the run counts as failed: bounds on the report's figures (report `verdict`)"),
     },
     root=True,
     checks=(every_part_grasped,),
@@ -136,6 +139,7 @@ def parse_scenario(
         tuple(sorted(v["schedule"], key=lambda ev: ev.time)),
         raw,
         v["coordinator"],
+        v["verdict"],
     )
 
 
