@@ -8,6 +8,10 @@ ROS 2 graph computes exactly this (docs/timing.md); here it runs in one process.
 
 With `--command-delay-steps 0` each arm applies the coordinator's output of the
 same step (no transport delay): the law itself, as (22) describes it.
+
+It prints the report on stdout and the one-line verdict on stderr, and exits as
+coord_eval.evaluate does: 0 passed, 1 a verdict bound exceeded, 2 a malformed
+scenario, 3 the run itself failed.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import json
 import os
 import sys
 import time
+import traceback
 
 import numpy as np
 
@@ -32,6 +37,7 @@ from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_eval.verdict import EXIT_RUN_FAILED, exit_code, verdict_line
 from coord_sim_bridge.driver import DriverStandIn
 from coord_sim_bridge.sim import PyBulletCell
 
@@ -237,7 +243,9 @@ def run(
         graph.close()
     stats = graph.sim_stats(time.perf_counter() - wall0)
     events = [o.report_entry() for o in graph.sequence.outcomes]
-    report = build_report(scenario, graph.evaluator, "direct", stats, graph.switches, events)
+    report = build_report(
+        scenario, graph.evaluator, "direct", stats, graph.switches, events, steps_expected=n_steps
+    )
     return graph.evaluator.log, report
 
 
@@ -259,10 +267,19 @@ def main(argv: list[str] | None = None) -> int:
         f"running {scenario.name} ({len(scenario.arms)} arms, dt = {scenario.dt * 1e3:g} ms) without middleware",
         file=sys.stderr,
     )
-    log, report = run(scenario, args.duration, progress=True, command_delay_steps=args.command_delay_steps)
+    stale = os.path.join(out_dir, "report.json")
+    if os.path.exists(stale):  # a failed run must not leave an earlier run's report behind
+        os.remove(stale)
+    try:
+        log, report = run(scenario, args.duration, progress=True, command_delay_steps=args.command_delay_steps)
+    except Exception as exc:  # any failure of the run: its traceback, then one line and the run-failed code
+        traceback.print_exc()
+        print(f"FAILED {scenario.name}: the run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
     write_outputs(out_dir, log, report, scenario)
     print(json.dumps(report, indent=2))
-    return 0
+    print(verdict_line(report), file=sys.stderr)
+    return exit_code(report["verdict"])
 
 
 if __name__ == "__main__":

@@ -7,6 +7,9 @@ results as the multi-process graph).
     python -m coord_bringup.graph run SCENARIO --out DIR [--set k=v ...]     # in-process run
     python -m coord_bringup.graph resolve SCENARIO                           # scenario=FILE, name=NAME
 
+`run` exits as coord_eval.evaluate does (0 passed, 1 a verdict bound exceeded, 2 a
+malformed scenario, 3 the run itself failed).
+
 SCENARIO is a file, or the name of an installed scenario (share/coord_bringup/config/
 scenarios/NAME.yaml, found through the ament index), e.g. two_arm_transport.
 """
@@ -19,6 +22,7 @@ import os
 import shutil
 import sys
 import time
+import traceback
 from collections.abc import Callable
 
 import yaml
@@ -208,8 +212,21 @@ def main(argv: list[str] | None = None) -> int:
             ),
         )
         print(path)
-    else:
-        print(json.dumps(run_in_process(args.scenario, args.overrides, out, args.timing), indent=2))
+    else:  # run: the report on stdout, the one-line verdict on stderr, its exit code
+        from coord_eval.verdict import EXIT_RUN_FAILED, exit_code, verdict_line
+
+        stale = os.path.join(out, "report.json")
+        if os.path.exists(stale):  # a failed run must not leave an earlier run's report behind
+            os.remove(stale)
+        try:
+            report = run_in_process(args.scenario, args.overrides, out, args.timing)
+        except Exception as exc:  # a node that cannot start, a timeout, no samples: one line, exit 3
+            traceback.print_exc()
+            print(f"FAILED {scn.name}: the run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return EXIT_RUN_FAILED
+        print(json.dumps(report, indent=2))
+        print(verdict_line(report), file=sys.stderr)
+        return exit_code(report["verdict"])
     return 0
 
 

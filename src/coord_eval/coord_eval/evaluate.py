@@ -8,6 +8,12 @@ message; this reads them back in stamp order and feeds the shared evaluator
 which, and evaluates what is there.
 
     python -m coord_eval.evaluate OUT_DIR        # the scenario from OUT_DIR/params.yaml
+
+It ends with a one-line verdict (coord_eval.verdict) on stdout, and exits 0 when
+the run passed, 1 when a bound of the scenario's `verdict` section was exceeded,
+2 on a malformed params file or scenario, 3 when the run itself failed (a node
+died, `--failure` given, the run ended early, the recording is cut) or no report
+could be written.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from coord_common.config import ConfigError, Scenario
 from coord_common.modes import OUT
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_eval.verdict import EXIT_RUN_FAILED, EXIT_USAGE, exit_code, verdict_line
 from coord_ros.bag import bag_topics, merge_recordings, read_bag
 from coord_ros.cdr import JointStateDecoder
 from coord_ros.config_files import load_resolved_scenario
@@ -53,7 +60,7 @@ def _sim_stats(out_dir: str, evaluator: Evaluator) -> dict:
         "steps": n,
         "missed_steps": None,
         "rejected_commands": None,
-        "saturated_steps": 0,
+        "saturated_steps": None,
         "torque_limit_margin_min": None,
         "wall_time_s": 0.0,
         "cycle_median_us": float("nan"),
@@ -61,8 +68,12 @@ def _sim_stats(out_dir: str, evaluator: Evaluator) -> dict:
     }
 
 
-def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dict:
-    """Merge out_dir/recording into out_dir/bag and write the report beside it."""
+def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph", failures: list[str] | None = None) -> dict:
+    """Merge out_dir/recording into out_dir/bag and write the report beside it.
+    `failures`: what the launcher saw go wrong (a node that died), for the verdict."""
+    stale = os.path.join(out_dir, "report.json")
+    if os.path.exists(stale):  # never leave an earlier run's report beside this run's outputs
+        os.remove(stale)
     merged = merge_recordings(os.path.join(out_dir, RECORDING), os.path.join(out_dir, BAG), overwrite=True)
     ev = Evaluator(scenario)
     names = scenario.arm_names
@@ -124,13 +135,15 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
             _, _, _, x, xd, _ = object_decoders[kind].decode(msg)
             ev.add_object_estimate(stamp, x, xd)
     ev.drain()
-    report = build_report(scenario, ev, runner, _sim_stats(out_dir, ev), switches, events)
-    report["recording"] = {
+    recording = {
         "bag": os.path.relpath(merged.bag_dir, out_dir),
         "messages": merged.message_count,
         "complete": not merged.incomplete,
         "cut": [r.describe() for r in merged.incomplete],
     }
+    report = build_report(
+        scenario, ev, runner, _sim_stats(out_dir, ev), switches, events, recording, failures=failures or ()
+    )
     write_outputs(out_dir, ev.log, report, scenario)
     return report
 
@@ -175,25 +188,34 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out_dir")
     ap.add_argument("--runner", default="graph", help="the runner's label in the report")
+    ap.add_argument(
+        "--failure",
+        action="append",
+        default=[],
+        metavar="TEXT",
+        help="what went wrong outside the report (e.g. a node that died): fails the verdict, exit 3",
+    )
     args = ap.parse_args(argv)
     try:
         scenario = scenario_of(args.out_dir)
     except (OSError, KeyError, yaml.YAMLError) as exc:
         print(f"error: {args.out_dir}: no readable params.yaml of a run ({exc})", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except ConfigError as exc:
         print(f"error: {exc.one_line()}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     try:
-        report = evaluate_run(args.out_dir, scenario, args.runner)
-    except FileNotFoundError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+        report = evaluate_run(args.out_dir, scenario, args.runner, args.failure)
+    except (FileNotFoundError, RuntimeError) as exc:  # no recording, or nothing evaluated in it
+        why = "; ".join(args.failure + [str(exc)])
+        print(f"FAILED {scenario.name}: no report: {why}")
+        return EXIT_RUN_FAILED
     rec = report["recording"]
     state = "complete" if rec["complete"] else "CUT: " + "; ".join(rec["cut"])
     bag = os.path.join(args.out_dir, rec["bag"])
     print(f"[evaluate] {rec['messages']} messages in {bag} ({state})", file=sys.stderr)
-    return 0
+    print(verdict_line(report))
+    return exit_code(report["verdict"])
 
 
 if __name__ == "__main__":

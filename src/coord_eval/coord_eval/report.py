@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from coord_common.config import Scenario
 from coord_common.distribution import null_space_projector
+from coord_eval.verdict import judge
 
 
 @dataclass
@@ -154,8 +155,8 @@ def summarize(
     log: RunLog,
     runner: str,
     wall_time_s: float,
-    saturated_steps: int,
-    missed_steps: int,
+    saturated_steps: int | None,
+    missed_steps: int | None,
     cycle_us: dict,
     extra: dict | None = None,
 ) -> dict:
@@ -201,8 +202,9 @@ def summarize(
         "internal_force_commanded_N": float(np.mean(squeeze_magnitude(A["internal_cmd"], k))),
         "internal_force_measured_N": float(np.mean(squeeze_magnitude(A["internal_meas"], k))),
         "internal_force_measured_rms_error_N": float(np.sqrt(np.mean(np.sum(err_int**2, axis=1)))),
-        "torque_saturation_fraction": float(saturated_steps / max(1, n * k)),
-        "missed_steps": int(missed_steps),
+        # None: the bridge's counters are lost (it did not finish); the verdict fails on that.
+        "torque_saturation_fraction": None if saturated_steps is None else float(saturated_steps / max(1, n * k)),
+        "missed_steps": None if missed_steps is None else int(missed_steps),
         "cycle_time_us": cycle_us,
         "object_mass_scale": scenario.controller.object_mass_scale,
         "distribution_method": scenario.distribution.method,
@@ -292,12 +294,18 @@ def build_report(
     sim: dict,
     switches: list[dict] | None = None,
     events: list[dict] | None = None,
+    recording: dict | None = None,
+    steps_expected: int | None = None,
+    failures: list[str] | tuple[str, ...] = (),
 ) -> dict:
     """report.json of a run: `evaluator` (coord_eval.evaluator.Evaluator) holds the
     evaluated steps; `sim` the simulator's counters (wall_time_s, steps,
     missed_steps, cycle_median_us, cycle_p99_us, rejected_commands and the cell's
     actuation summary); `switches` the arms' mode changes; `events` the outcomes of
-    the scenario's schedule."""
+    the scenario's schedule; `recording` what the nodes recorded (the graph).
+    Last comes the verdict (coord_eval.verdict): `steps_expected` the steps the
+    runner meant to run (default the whole duration), `failures` what it saw go
+    wrong outside the report (a node that died)."""
     report = summarize(
         scenario,
         evaluator.log,
@@ -334,6 +342,9 @@ def build_report(
         report["schedule_as_expected"] = all(e["success"] == (e["expect"] == "ok") for e in events) and len(
             events
         ) == len(scenario.schedule)
+    if recording is not None:
+        report["recording"] = recording
+    report["verdict"] = judge(scenario, report, steps_expected, failures)
     return report
 
 

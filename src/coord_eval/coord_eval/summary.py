@@ -1,4 +1,5 @@
-"""Prints the summary of a run's report.json (scripts/demo.sh's last lines).
+"""Prints the summary of a run's report.json (scripts/demo.sh's last lines), its
+one-line verdict last.
 
     python -m coord_eval.summary out/two_arm_transport/report.json
 """
@@ -7,6 +8,8 @@ from __future__ import annotations
 
 import json
 import sys
+
+from coord_eval.verdict import verdict_line
 
 
 def summary_lines(r: dict, path: str) -> list[str]:
@@ -19,8 +22,8 @@ def summary_lines(r: dict, path: str) -> list[str]:
         f"max {r['max_orientation_error_rad'] * 1e3:.4f} mrad",
         f"  squeeze            commanded {r['internal_force_commanded_N']:.3f} N, "
         f"measured {r['internal_force_measured_N']:.3f} N (RMS error {r['internal_force_measured_rms_error_N']:.4f} N)",
-        f"  torque saturation  {r['torque_saturation_fraction'] * 100:.2f} % of arm-steps; "
-        f"missed steps {r['missed_steps']}",
+        f"  torque saturation  {_percent(r['torque_saturation_fraction'])} of arm-steps; "
+        f"missed steps {'unknown' if r['missed_steps'] is None else r['missed_steps']}",
         f"  cycle time         median {r['cycle_time_us']['median']:.0f} us, p99 {r['cycle_time_us']['p99']:.0f} us",
     ]
     for j, unit in (r.get("joint_units") or {}).items():  # a parts-matching object's joints
@@ -48,7 +51,13 @@ def summary_lines(r: dict, path: str) -> list[str]:
             + ("all as expected" if r["schedule_as_expected"] else f"NOT as expected: {bad}")
         )
     lines.append(f"  written: {path}, timeseries.csv, tracking.png")
+    if "verdict" in r:
+        lines.append(verdict_line(r))
     return lines
+
+
+def _percent(fraction: float | None) -> str:
+    return "unknown %" if fraction is None else f"{fraction * 100:.2f} %"
 
 
 def main(argv: list[str] | None = None) -> int:
