@@ -2,7 +2,9 @@
 init, spin on the EventsExecutor
 (on the transport graph: real-time factor 0.32 against 0.21 for the
 SingleThreadedExecutor), clean shutdown on
-SIGINT/SIGTERM, exit code 2 on a bad parameter or scenario."""
+SIGINT/SIGTERM, exit code 2 on a bad parameter or scenario, and exit code 1 with a
+FATAL line (after the traceback, so it is the log's last line) when the node cannot
+start or fails while running: the launch script shows a dead node's last lines."""
 
 from __future__ import annotations
 
@@ -10,9 +12,11 @@ import json
 import os
 import sys
 import time
+import traceback
 from collections.abc import Callable
 
 import rclpy
+import rclpy.logging
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.task import Future
@@ -53,6 +57,10 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
             node = node_cls()
         except SystemExit as exc:
             return int(exc.code or 2)
+        except Exception as exc:  # e.g. no IK solution for the start pose: say so, not only a traceback
+            if not rclpy.ok():  # interrupted while starting: a clean stop
+                return 0
+            return _fatal(_node_name(node_cls, args), "start-up failed", exc)
         executor = make_executor()
         executor.add_node(node)
         # spin_once with a timeout, in a Python loop: the EventsExecutor's blocking
@@ -67,17 +75,36 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    except _rclpy.RCLError:
+    except _rclpy.RCLError as exc:
         # A callback that ran on into a shutdown (Ctrl-C mid-publish) is a clean stop.
         if not rclpy.ok():
             return 0
-        raise
+        return _fatal(node.get_name(), "failed while running", exc)
+    except Exception as exc:  # a callback raised: the node is dead, and its log must say why
+        return _fatal(node.get_name() if node is not None else _node_name(node_cls, args), "failed while running", exc)
     finally:
         if node is not None:
             _write_stats(node)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def _node_name(node_cls, args: list[str]) -> str:
+    """The node's name before it exists: a `__node:=` remap, else its table's name."""
+    for a in args:
+        if a.startswith("__node:="):
+            return a.split(":=", 1)[1]
+    table = getattr(node_cls, "PARAMETERS", None)
+    return table.node if table is not None else node_cls.__name__
+
+
+def _fatal(name: str, what: str, exc: BaseException) -> int:
+    """The traceback, then one FATAL line naming the node and the error; exit code 1."""
+    traceback.print_exc()
+    sys.stderr.flush()
+    rclpy.logging.get_logger(name).fatal(f"{what}: {type(exc).__name__}: {exc}")
+    return 1
 
 
 def _write_stats(node) -> None:
