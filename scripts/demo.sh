@@ -4,6 +4,9 @@
 #   scripts/demo.sh [SCENARIO] [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--direct]
 # SCENARIO defaults to two_arm_transport (a file, or an installed scenario's name);
 # --out defaults to out/<scenario name>/; --direct runs the same laws without middleware.
+# It ends with the run's one-line verdict, and exits as launch_graph.sh does: 0 passed,
+# 1 a verdict bound exceeded, 2 a malformed scenario or command line, 3 the run failed
+# (a node died or did not start, or no report was written).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 scenario="two_arm_transport"
@@ -14,11 +17,12 @@ if [ $# -gt 0 ] && [[ "$1" != --* ]]; then scenario="$1"; shift; fi
 source "$here/bootstrap.sh"
 coord_bootstrap
 cd "$COORD_ROOT"
-out="" direct=0 args=()
+out="" direct=0 record=1 args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --direct) direct=1; shift ;;
+    --no-record) record=0; args+=("$1"); shift ;;
     *) args+=("$1"); shift ;;
   esac
 done
@@ -32,9 +36,17 @@ while IFS='=' read -r key value; do
   esac
 done <<<"$resolved"
 [ -n "$out" ] || out="out/$name"
+status=0
 if [ "$direct" = 1 ]; then
-  python -m coord_bringup.direct_run "$scenario" --out "$out" "${args[@]}" >/dev/null
+  python -m coord_bringup.direct_run "$scenario" --out "$out" "${args[@]}" >/dev/null || status=$?
 else
-  bash "$here/launch_graph.sh" "$scenario" --out "$out" "${args[@]}"
+  bash "$here/launch_graph.sh" "$scenario" --out "$out" "${args[@]}" || status=$?
 fi
-python -m coord_eval.summary "$out/report.json"
+# Both runners remove an earlier report first: one here is this run's, passed or not.
+if [ -f "$out/report.json" ]; then
+  python -m coord_eval.summary "$out/report.json" || true
+elif [ "$status" = 0 ] && [ "$record" = 1 ]; then
+  echo "FAILED $name: no report written to $out/report.json" >&2
+  status=3
+fi
+exit "$status"

@@ -6,7 +6,12 @@
 # exit or Ctrl-C with SIGINT, then SIGTERM, then SIGKILL to the whole group. It returns
 # when the bridge has run the scenario and every node has stopped; then (unless
 # --no-record) it merges the nodes' recordings into DIR/bag/ and writes the report
-# from it (coord_eval.evaluate). Node logs: DIR/logs/.
+# from it (coord_eval.evaluate), which ends with a one-line verdict. A node that exits
+# before the bridge has finished (at start-up or later) fails the run at once: its name
+# and its log's last lines on stderr, the other nodes stopped. Node logs: DIR/logs/.
+# Exit codes: 0 the run passed its verdict; 1 a verdict bound was exceeded; 2 a
+# malformed scenario or command line (nothing started); 3 the run failed (a node died
+# or did not start, or no report was written); 130/143 interrupted (SIGINT/SIGTERM).
 set -euo pipefail
 scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
 shift
@@ -48,15 +53,21 @@ mkdir -p "$out/logs"
 # place: the PID is the group's), so a stop reaches everything in it: `ros2 run`'s
 # Python wrapper and the node it runs. The wrapper ignores SIGINT when started in the
 # background and dies alone on SIGTERM/SIGKILL, which orphaned the nodes before.
-pids=()
+pids=() names=()
 run_node() {  # run_node LOGNAME PKG EXE [ros args...]
-  local log="$out/logs/$1.log" pkg="$2" exe="$3"; shift 3
+  local node="$1" log="$out/logs/$1.log" pkg="$2" exe="$3"; shift 3
   if command -v ros2 >/dev/null 2>&1; then
     setsid ros2 run "$pkg" "$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
   else
     setsid "$COORD_ROOT/install/lib/$pkg/$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
   fi
-  pids+=($!)
+  pids+=($!) names+=("$node")
+}
+
+node_of() {  # node_of PID: its log name
+  local i
+  for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$1" ] && { echo "${names[$i]}"; return 0; }; done
+  echo "pid $1"
 }
 
 groups_alive() {
@@ -89,7 +100,8 @@ trap stop_all EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
-rm -rf "$out/recording" "$out/bag"  # a recording is one run's: never merge another's parts
+# A recording is one run's: never merge another's parts, nor leave another's report.
+rm -rf "$out/recording" "$out/bag" "$out/report.json"
 run_node coordinator coord_coordinator coordinator
 for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__node:=arm_module_$a"; done
 [ "$schedule" = yes ] && run_node sequencer coord_bringup sequencer
@@ -101,14 +113,32 @@ echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); lo
 tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null \
   | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
 progress_pid=$!
-status=0
-wait "$bridge_pid" || status=$?
-if [ "$status" != 0 ]; then
-  echo "[launch] the bridge failed (exit $status); its log:" >&2
-  tail -n 20 "$out/logs/sim_bridge.log" >&2
-fi
+# Wait for the bridge to run the scenario, or for the first node to exit before it
+# does (wait -n: no polling). A node that dies would leave the others waiting for it
+# forever (the bridge steps on without its commands, or waits for a peer at start-up).
+status=0 failure=""
+while [ -z "$failure" ]; do
+  dead="" code=0
+  wait -n -p dead "${pids[@]}" || code=$?
+  if [ -z "$dead" ]; then failure="lost track of the nodes (wait exited $code)"; break; fi
+  [ "$dead" = "$bridge_pid" ] && [ "$code" = 0 ] && break  # the run is over
+  how="exited with code $code"
+  [ "$code" -gt 128 ] && how="was killed by signal $((code - 128))"
+  failure="node $(node_of "$dead") $how before the run ended"
+  log="$out/logs/$(node_of "$dead").log"
+  echo "[launch] $failure; the end of ${log#"$COORD_ROOT"/}:" >&2
+  tail -n 15 "$log" 2>/dev/null | sed 's/^/  | /' >&2 || true
+done
 stop_all  # every node closes its recording
+[ -n "$failure" ] && status=3
 if [ "$record" = 1 ]; then
-  python -m coord_eval.evaluate "$out" || status=$?
+  # A node that died: the report still says what was recorded, and the verdict why it failed.
+  fail_args=()
+  [ -n "$failure" ] && fail_args=(--failure "$failure")
+  evaluated=0
+  python -m coord_eval.evaluate "$out" "${fail_args[@]}" || evaluated=$?
+  [ "$status" != 0 ] || status="$evaluated"
+elif [ -n "$failure" ]; then
+  echo "FAILED $name: $failure"
 fi
 exit "$status"

@@ -114,12 +114,14 @@ def judge(
             else (v.max_joint_error_rad, "verdict.max_joint_error_rad")
         )
         checks[f"joint_error_max.{j}"] = _bound_check(f"max error of object joint {j}", err, bound, key, unit)
-    checks["torque_saturation_fraction"] = _bound_check(
-        "torque saturation (fraction of arm-steps)",
-        report.get("torque_saturation_fraction"),
-        v.max_torque_saturation_fraction,
-        "verdict.max_torque_saturation_fraction",
-    )
+    saturation = report.get("torque_saturation_fraction")
+    if saturation is not None or missed is not None:  # unknown with the bridge's counters: said above
+        checks["torque_saturation_fraction"] = _bound_check(
+            "torque saturation (fraction of arm-steps)",
+            saturation,
+            v.max_torque_saturation_fraction,
+            "verdict.max_torque_saturation_fraction",
+        )
     if scenario.schedule and v.schedule_as_expected:
         events = report.get("schedule_events") or []
         bad = [e for e in events if e["success"] != (e["expect"] == "ok")]
