@@ -25,6 +25,7 @@ from coord_common.config.overrides import apply_overrides
 from coord_common.config.readers import Context, Number, String, Vector
 from coord_common.config.robots import DEFAULT_REGISTRY, RegistryFile, default_registry
 from coord_common.config.schema import Computed, Key, Section
+from coord_common.config.verdict import VERDICT, VerdictSpec
 from coord_common.config.waypoints import TRAJECTORY, WaypointSpec
 from coord_common.config.yaml_io import read_mapping_file
 
@@ -54,6 +55,7 @@ class Scenario:
     raw: dict = field(repr=False, default_factory=dict)
     coordinator: CoordinatorSpec = field(default_factory=CoordinatorSpec)
     input_checks: InputChecksSpec = field(default_factory=InputChecksSpec)
+    verdict: VerdictSpec = field(default_factory=VerdictSpec)
 
     @property
     def arm_names(self) -> list[str]:
@@ -106,6 +108,7 @@ ROOT = Section(
         "input_checks": Key(INPUT_CHECKS, {}, "bounds on the stamps and values of every input (docs/safety.md)"),
         "environment": Key(ENVIRONMENT, {}, "static things in the cell"),
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
+        "verdict": Key(VERDICT, {}, "when the run counts as failed: bounds on the report's figures (report `verdict`)"),
     },
     root=True,
     checks=(every_part_grasped,),
@@ -140,6 +143,7 @@ def parse_scenario(
         raw,
         v["coordinator"],
         v["input_checks"],
+        v["verdict"],
     )
 
 
