@@ -54,6 +54,10 @@ class ObjectModel:
         self.grasp_bodies = [model.frames[f].parentJoint for f in self.grasp_ids]  # Pinocchio joint of each grasp
         self.joint_damping = np.zeros(self.nv)  # viscous, on the joint coordinates (a model from a spec)
         self.part_frames: dict[str, int] = {}  # part -> its frame (a model from a spec)
+        # A model from a spec: each part's Pinocchio joint and frame in it, its inertia, each grasp's part.
+        self.part_placements: dict[str, tuple[int, pin.SE3]] = {}
+        self.part_inertias: dict[str, pin.Inertia] = {}
+        self.grasp_parts: list[str] = []
         self._zero_v = np.zeros(self.nv)
         self.G = np.zeros((self.nv, 6 * self.k))
         self.drift = np.zeros(6 * self.k)
@@ -103,6 +107,12 @@ class ObjectModel:
             names.append(fname)
         obj = cls(model, names)
         obj.joint_damping = damping
+        obj.part_placements = on
+        obj.part_inertias = {
+            name: pin.Inertia(part.mass * mass_scale, part.com, part.inertia * mass_scale)
+            for name, part in tree.parts.items()
+        }
+        obj.grasp_parts = [spec.grasp_part(name) for name in spec.grasps]
         obj.part_frames = {p: model.getFrameId("object" if p == tree.root else f"part_{p}") for p in tree.parts}
         return obj
 

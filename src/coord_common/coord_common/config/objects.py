@@ -213,6 +213,51 @@ class ObjectTree:
         self.joints = [p.joint for p in parts.values() if p.joint is not None and p.joint.moves]
         self.joint_names = [j.name for j in self.joints]
         self.joint_part = {p.joint.name: n for n, p in parts.items() if p.joint is not None and p.joint.moves}
+        # Every joint, fixed ones too, is a junction between its parent and child part (docs/junctions.md).
+        self.junction_part = {p.joint.name: n for n, p in parts.items() if p.joint is not None}
+        self.children: dict[str, list[str]] = {n: [] for n in parts}
+        for n, p in parts.items():
+            if p.joint is not None:
+                self.children[p.joint.parent].append(n)
+
+    @property
+    def junction_names(self) -> list[str]:
+        """Every joint's name, fixed ones included, in declaration order."""
+        return list(self.junction_part)
+
+    def below(self, part: str) -> list[str]:
+        """The part and every part below it."""
+        out, todo = [], [part]
+        while todo:
+            p = todo.pop(0)
+            out.append(p)
+            todo += self.children[p]
+        return out
+
+    def rigid_cluster(self, part: str, exclude: frozenset[str] | set[str] = frozenset()) -> list[str]:
+        """The parts joined to `part` by fixed joints alone, up and down the tree, `part` first,
+        never entering `exclude`."""
+        out, todo = [], [part]
+        while todo:
+            p = todo.pop(0)
+            if p in out or p in exclude:
+                continue
+            out.append(p)
+            j = self.parts[p].joint
+            if j is not None and not j.moves:
+                todo.append(j.parent)
+            todo += [c for c in self.children[p] if not self.parts[c].joint.moves]
+        return out
+
+    def junction_sides(self, junction: str) -> tuple[list[str], list[str]]:
+        """The parts rigidly on each side of a junction: the child's rigid cluster below it,
+        and the parent's rigid cluster outside it (where (37)-(38) apply a squeeze)."""
+        child = self.junction_part[junction]
+        below = set(self.below(child))
+        return (
+            self.rigid_cluster(child, exclude=set(self.parts) - below),
+            self.rigid_cluster(self.parts[child].joint.parent, exclude=below),
+        )
 
     @property
     def total_mass(self) -> float:
@@ -312,7 +357,7 @@ def _body_or_parts(v: dict[str, Any], path: str, ctx: Context) -> None:
     names: dict[str, str] = {}
     for p, part in v["parts"].items():
         j = part.joint
-        if j is not None and j.moves:
+        if j is not None:  # fixed ones too: each junction's topic is named after its joint
             if j.name in names:
                 raise ConfigError(f"{path}.parts.{p}.joint.name", f"joint {j.name!r} is named twice")
             names[j.name] = p
