@@ -139,6 +139,8 @@ def _check(scenario: Scenario) -> None:
             except ValueError:
                 pass
     for i, s in enumerate(scenario.controller.squeeze):
+        if s.between is None:  # a squeeze at a junction: (37)-(38) spread it over each side's arms
+            continue
         a, b = s.between
         d = initial_grasp_pose(scenario, b).translation - initial_grasp_pose(scenario, a).translation
         for arm in (a, b):

@@ -20,6 +20,7 @@ from coord_common.config.readers import (
     Number,
     Reader,
     String,
+    Vector,
     join,
 )
 from coord_common.config.schema import Section, key
@@ -58,8 +59,13 @@ class JointGains(Reader):
         return "scalar or mapping of j → value, ≥ 0"
 
 
+SQUEEZE_MODES = ("constant", "margin", "model", "measured")
+
+
 def _grasps_apart(v: dict[str, Any], path: str, ctx: Context) -> None:
     # distribution.squeeze_request needs a direction between the grasp origins.
+    if v["between"] is None:
+        return
     arms, obj = ctx.scenario["arms"], ctx.scenario["object"]
     a, b = v["between"]
     pa, pb = (obj.grasp_in_root(arms[x].grasp).translation for x in (a, b))
@@ -69,15 +75,91 @@ def _grasps_apart(v: dict[str, Any], path: str, ctx: Context) -> None:
         )
 
 
+def _pair_or_junction(v: dict[str, Any], path: str, ctx: Context) -> None:
+    if v["between"] is not None and v["junction"] is not None:
+        raise ConfigError(join(path, "junction"), "give `between` (two arms) or `junction` (an object joint), not both")
+    if v["between"] is None and v["junction"] is None:
+        raise ConfigError(join(path, "between"), "missing required key (or give `junction`: an object joint)")
+    if v["between"] is not None:
+        for k in ("mode", "axis", "gain"):
+            if k in ctx.given:
+                raise ConfigError(join(path, k), "only a squeeze at a junction has this key")
+
+
+def _junction_squeezable(v: dict[str, Any], path: str, ctx: Context) -> None:
+    """The junction exists, its axis is one the joint transmits force along, and each side has an arm
+    ((37)-(38) map the squeeze to grasps on both sides)."""
+    name = v["junction"]
+    if name is None:
+        return
+    obj, arms = ctx.scenario["object"], ctx.scenario["arms"]
+    tree = obj.tree
+    if name not in tree.junction_part:
+        known = ", ".join(tree.junction_names) or "none: the object is a single body"
+        raise ConfigError(join(path, "junction"), f"unknown junction {name!r} (object joints: {known})")
+    joint = tree.parts[tree.junction_part[name]].joint
+    axis = v["axis"] if v["axis"] is not None else joint.unit_axis
+    if not np.linalg.norm(axis) > 1e-9:
+        raise ConfigError(join(path, "axis"), "the axis must not be zero")
+    u = axis / np.linalg.norm(axis)
+    if joint.type == "prismatic" and abs(float(u @ joint.unit_axis)) > 1e-6:
+        raise ConfigError(
+            join(path, "axis"),
+            f"{name} is a prismatic joint: along its axis the passive slide transmits no force, so a squeeze "
+            "there would move the joint; give an axis across it",
+        )
+    on = {obj.grasp_part(arms[a].grasp): a for a in arms}
+    for side, what in zip(tree.junction_sides(name), ("child", "parent")):
+        if not any(p in on for p in side):
+            raise ConfigError(
+                join(path, "junction"),
+                f"no arm grasps the {what} side of {name} (parts {', '.join(side)}): (37)-(38) need an arm "
+                "on each side of the junction",
+            )
+    if v["mode"] == "measured" and v["gain"] * ctx.scenario["dt"] >= 0.5:
+        raise ConfigError(
+            join(path, "gain"),
+            f"gain × dt = {v['gain'] * ctx.scenario['dt']:g}: must be below 0.5 (the correction acts two steps late)",
+        )
+
+
 @dataclass(frozen=True)
 class SqueezeSpec:
-    between: tuple[str, str] = key(ArmPair(), doc="the two arms")
+    between: tuple[str, str] | None = key(
+        Nullable(ArmPair()), None, "the two arms (a squeeze between their grasps); or give `junction`"
+    )
+    junction: str | None = key(
+        Nullable(String(what="joint name")),
+        None,
+        "an object joint (fixed, revolute or prismatic): the squeeze is felt at that junction between two parts "
+        "(memo 3.3, Figures 5–7; docs/junctions.md); not with `between`",
+    )
     force: float = key(
-        Number("N"), doc="along the line between their grasps (36)–(39); positive squeezes, negative pulls"
+        Number("N"),
+        doc="`between`: along the line between their grasps (36)–(39); `junction`: the compression along `axis`; "
+        "positive squeezes, negative pulls",
+    )
+    mode: str = key(
+        String(SQUEEZE_MODES),
+        "constant",
+        "junction only: `constant` F_Ic of (36)–(39), exact at rest; `margin` plus the path's peak inertial force "
+        "(solution 3); `model` F_Ic ∈ null(G) chosen every step so that the predicted junction force is `force` "
+        "(solution 2); `measured` F_Ic corrected from the sensed junction wrench (solution 1)",
+    )
+    axis: np.ndarray | None = key(
+        Nullable(Vector(3)),
+        None,
+        "junction only: the squeeze direction, junction axes, from the parent part into the child; normalized",
+        default_doc="the joint's `axis` (z for a fixed joint)",
+    )
+    gain: float = key(
+        Number("1/s", positive=True),
+        200.0,
+        "`measured` only: the rate at which F_Ic integrates the sensed squeeze error; gain × dt < 0.5",
     )
 
 
-SQUEEZE = Section.of(SqueezeSpec, checks=(_grasps_apart,))
+SQUEEZE = Section.of(SqueezeSpec, checks=(_pair_or_junction, _grasps_apart, _junction_squeezable))
 
 
 @dataclass(frozen=True)
@@ -94,15 +176,17 @@ class ControllerSpec:
         "each arm's 6×6 block of P (30)",
         default_doc="1 for every arm",
     )
-    squeeze: tuple[SqueezeSpec, ...] = key(ListOf(SQUEEZE), [], "internal forces between pairs of grasps")
+    squeeze: tuple[SqueezeSpec, ...] = key(
+        ListOf(SQUEEZE), [], "internal forces: between pairs of grasps, or felt at a junction between two parts"
+    )
     object_mass_scale: float = key(
         Number(positive=True), 1.0, "the controller's object model: mass and inertia times this (model-error studies)"
     )
     squeeze_margin: float = key(  # x (peak inertial force of the path) added to every squeeze, memo 3.3 (3)
         Number(nonneg=True),
         0.0,
-        "adds this × the path's peak inertial force max m‖ẍ_d‖ to every squeeze, so contacts stay in compression "
-        "(memo 3.3, solution 3); check `grasp_normal_force_min_N`",
+        "adds this × the path's peak inertial force max m‖ẍ_d‖ to every squeeze between grasps, so contacts stay "
+        "in compression (memo 3.3, solution 3); check `grasp_normal_force_min_N` (a junction's is its `mode: margin`)",
     )
     posture_kp: float = key(Number(nonneg=True), 25.0, "null-space posture gain of 7-joint arms")
     posture_kv: float = key(Number(nonneg=True), 10.0, "null-space posture damping of 7-joint arms")
@@ -126,6 +210,12 @@ def _weights_fit_method(v: dict[str, Any], path: str, ctx: Context) -> None:
         )
     if v["method"] == "squeeze_free" and v["weights"] != "config":
         raise ConfigError(join(path, "weights"), "squeeze_free is the Moore-Penrose split: it takes no weights")
+    if v["method"] == "junction" and not ctx.scenario["object"].tree.junction_names:
+        raise ConfigError(join(path, "method"), "junction needs an object with junctions (object.parts)")
+    if v["weights"] == "part_mass" and v["method"] not in ("weighted", "qp", "junction"):
+        raise ConfigError(
+            join(path, "weights"), f"part_mass weights are for weighted, qp or junction, not {v['method']}"
+        )
 
 
 def _friction_needs_qp(mu: float | None, path: str, ctx: Context) -> None:
@@ -136,20 +226,23 @@ def _friction_needs_qp(mu: float | None, path: str, ctx: Context) -> None:
 @dataclass(frozen=True)
 class DistributionSpec:
     method: str = key(  # weighted (30) | joint_space (34)-(35) | qp (torque limits enforced) | squeeze_free (G^+)
-        String(("weighted", "joint_space", "qp", "squeeze_free")),
+        String(("weighted", "joint_space", "qp", "squeeze_free", "junction")),
         "weighted",
         "`G_P⁺` of (30) on contact wrenches; or the joint-torque distributor of (34)–(35) with each joint weighted "
         "by 1/τ_max; or `qp`: min FᵀPF with G F = f and every joint within 95 % of its limit, solved by quadprog "
         "(falls back to `G_P⁺` if infeasible); or `squeeze_free`: the Moore–Penrose G⁺ f, which has no internal "
-        "part and ignores P (docs/distribution.md). `joint_space` and `qp` make the coordinator follow each arm's "
-        "joint states",
+        "part and ignores P; or `junction` (beyond the memo): the split nearest `G_P⁺ f` whose every junction "
+        "carries only its commanded squeeze, no shear or moment (docs/junctions.md). `joint_space` and `qp` make "
+        "the coordinator follow each arm's joint states",
     )
     weights: str = key(
-        String(("config", "capacity", "capacity_complement")),
+        String(("config", "capacity", "capacity_complement", "part_mass")),
         "config",
         "where P comes from: the `controller.weights` blocks; or each arm's capacities α (32), as diag(1/α) or "
         "q − α (33, remark 2), times the diagonal of `controller.weights.<a>` (structure and contact factors, "
-        "section 3.2 iii–iv); not with `joint_space` or `squeeze_free`",
+        "section 3.2 iii–iv); or `part_mass`: 1/m_i, m_i the mass of the part arm i holds shared among its arms "
+        "(section 3.2, example (1): load shares in the ratio of the parts' masses), times the same diagonal; "
+        "not with `joint_space` or `squeeze_free`",
     )
     complement_q: float | None = key(
         Nullable(Number(positive=True)), None, "q of remark (2)", default_doc="null: 1.1 × max α"
