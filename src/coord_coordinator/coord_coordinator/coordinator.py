@@ -28,6 +28,8 @@ from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_e
 from coord_coordinator.group import GroupMembership
 from coord_coordinator.sync import StepSync
 
+JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
+
 
 class CoordinatorCore:
     def __init__(self, scenario: Scenario, state_source: str = "contact_odom"):
@@ -64,6 +66,15 @@ class CoordinatorCore:
         self.last_stamp: int | None = None  # the reference stamp of the last step formed
         self.step_stamps: dict[str, int] = {}  # each arm's stamp in the last step formed
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
+        # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
+        # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
+        self.measured = [
+            (i, s) for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
+            if s.mode == "measured"
+        ]
+        self.junction_sources = [JUNCTION_SOURCE + s.junction for _, s in self.measured]
+        self.junction_correction = np.zeros(sum(1 for s in scenario.controller.squeeze if s.junction is not None))
+        self._first_law_ns: int | None = None  # the first stamp a law was computed at
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
 
@@ -157,7 +168,7 @@ class CoordinatorCore:
             return False
         self.group.update_leave_checks()
         members = self.group.members
-        if self.weights_mode == "config" or not members:
+        if self.weights_mode in ("config", "part_mass") or not members:
             return False
         form = "complement" if self.weights_mode == "capacity_complement" else "inverse"
         alphas = [np.maximum(self.alphas[a], 1e-6) for a in members]  # an exhausted direction: huge weight
@@ -184,6 +195,21 @@ class CoordinatorCore:
         self.sync.add(OBJECT_SOURCE, ns, (X, twist), needed=True)
         return self._maybe_compute()
 
+    def on_junction_wrench(self, junction: str, ns: int, wrench: np.ndarray) -> CoordinatorOutput | None:
+        """A junction's sensed wrench ([f; m] the parent applies to the child, junction frame), for a
+        squeeze in `measured` mode; it is part of the step of its stamp."""
+        source = JUNCTION_SOURCE + junction
+        if source not in self.junction_sources:
+            raise ValueError(f"no squeeze in measured mode at junction {junction!r}")
+        wrench = np.asarray(wrench, dtype=float)
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            raise ValueError("junction wrench: 6 finite values expected")
+        try:
+            self.sync.add(source, ns, wrench, needed=bool(self.group.needed()))
+        except ValueError as exc:
+            raise ValueError(f"{junction}: junction wrench {exc}") from None
+        return self._maybe_compute()
+
     def on_contact(self, arm: str, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
         """An arm's contact state; returns psi and F_s once a step is complete (and due)."""
         if arm not in self.all_arms:
@@ -198,7 +224,7 @@ class CoordinatorCore:
     # ------------------------------------------------------------------ a step
     def _sources(self) -> list[str]:
         needed = self.group.needed()
-        return needed + list(self.estimator.sources) if needed else []
+        return needed + list(self.estimator.sources) + self.junction_sources if needed else []
 
     def _maybe_compute(self) -> CoordinatorOutput | None:
         out = None
@@ -235,10 +261,34 @@ class CoordinatorCore:
         t = seconds(ns - self.sync.origin[ref])
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
+        self._correct_junctions(ns, step)
         distribute = self.split.distributor(members, self.law)
-        out = self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
+        out = self.law.compute(
+            t,
+            q,
+            v,
+            P,
+            distribute,
+            load_scale=lam,
+            pair_scales=scales,
+            junction_offsets=self.junction_correction if self.measured else None,
+            relieve_junctions=self.split.relieves_junctions,
+        )
         self._last_accel = (tuple(members), out.accel)
         return out
+
+    def _correct_junctions(self, ns: int, step: dict) -> None:
+        """`measured` mode: c += gain dt (f_I - u . f_sensed). The wrench sensed at a stamp answers the
+        command of two steps before, so the first two steps of the law are not integrated."""
+        if self._first_law_ns is None:
+            self._first_law_ns = ns
+        if not self.measured or ns - self._first_law_ns < 2 * self.clock.dt_ns:
+            return
+        dt = self.clock.dt * self.period_steps
+        for (i, spec), source in zip(self.measured, self.junction_sources):
+            js = self.law.junction_squeezes[i]
+            sensed = float(js.axis @ step[source][1][:3])
+            self.junction_correction[i] += spec.gain * dt * (spec.force - sensed)
 
     def _compensate(self, q: np.ndarray, v: np.ndarray, t: float, members: list[str]):
         """The command computed now takes effect `predict_delay_steps` later and is held

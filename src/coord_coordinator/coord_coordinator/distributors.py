@@ -53,6 +53,7 @@ class WeightedSplit:
 
     arm_states: ArmStates | None = None
     fallbacks = 0
+    relieves_junctions = False  # the split itself sets every junction's wrench
 
     def distributor(self, members: list[str], law: CoordinatorLaw) -> Distributor | None:
         return None
@@ -121,6 +122,16 @@ class TorqueLimitedSplit(WeightedSplit):
             return weighted_pinv(G, P) @ f
 
 
+class JunctionSplit(WeightedSplit):
+    """Beyond the memo: the split nearest G_P^+ f with which every junction carries only its
+    commanded squeeze (CoordinatorLaw.relieve_junctions); G F = f holds, so the motion is the same."""
+
+    relieves_junctions = True
+
+    def distributor(self, members, law):
+        return lambda G, P, f, psi, F_Ic: law.relieve_junctions(G, P, f, F_Ic)
+
+
 def make_split(scenario: Scenario) -> WeightedSplit:
     """The scenario's `distribution.method`."""
     method = scenario.distribution.method
@@ -132,4 +143,6 @@ def make_split(scenario: Scenario) -> WeightedSplit:
         return JointSpaceSplit(scenario)
     if method == "qp":
         return TorqueLimitedSplit(scenario)
+    if method == "junction":
+        return JunctionSplit()
     raise ValueError(f"distribution.method: unknown {method!r}")
