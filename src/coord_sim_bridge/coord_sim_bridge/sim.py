@@ -138,6 +138,7 @@ class PyBulletCell:
             inertials.append(make_pose(part.com, evecs))  # CoM frame in the part frame
             diagonals.append(evals)
         self._obj_inertial = inertials[0]
+        self._inertials = inertials  # each part's CoM frame in its part frame
         links = list(tree.parts.values())[1:]
         index = {name: i for i, name in enumerate(tree.parts)}  # PyBullet: -1 is the base, link i is part i + 1
         kinds = {"revolute": p.JOINT_REVOLUTE, "prismatic": p.JOINT_PRISMATIC, "fixed": p.JOINT_FIXED}
@@ -196,6 +197,11 @@ class PyBulletCell:
                 self.object, link, p.VELOCITY_CONTROL, targetVelocity=0.0, force=j.friction, physicsClientId=c
             )
             p.resetJointState(self.object, link, j.initial, 0.0, physicsClientId=c)
+        # Every joint between parts is a junction with a force/torque sensor (it does not change the dynamics).
+        self.junction_names = [part.joint.name for part in links]
+        self._junction_links = [self.part_link[part.name] for part in links]
+        for link in self._junction_links:
+            p.enableJointForceTorqueSensor(self.object, link, True, physicsClientId=c)
 
     def _make_table(self) -> None:
         c, t = self.client, self.scenario.table
@@ -261,6 +267,20 @@ class PyBulletCell:
         a = self.arms[arm]
         ls = p.getLinkState(a["body"], a["tool_link"], computeForwardKinematics=True, physicsClientId=self.client)
         return _pose(ls[4], ls[5]) * a["tool_offset"]
+
+    def junction_wrenches(self) -> np.ndarray:
+        """Each object joint's measured wrench (rows, in declaration order), as a force/torque
+        sensor at the junction gives it: [f; m] the parent part applies to the child part, at
+        the child part's (junction) frame origin, in its axes. PyBullet reports the reaction of
+        the last step at the child link's CoM, in its inertial frame's axes."""
+        out = np.zeros((len(self._junction_links), 6))
+        if not self._junction_links:
+            return out
+        states = p.getJointStates(self.object, self._junction_links, physicsClientId=self.client)
+        for r, (link, st) in enumerate(zip(self._junction_links, states)):
+            w = st[2]
+            out[r] = self._inertials[link + 1].act(pin.Force(np.array(w[:3]), np.array(w[3:]))).vector
+        return out
 
     # ------------------------------------------------------------------ grasps
     def grasp_offset(self, arm: str) -> tuple[float, float]:
