@@ -28,7 +28,14 @@ from coord_eval.report import build_report, write_outputs
 from coord_ros.bag import bag_topics, merge_recordings, read_bag
 from coord_ros.cdr import JointStateDecoder
 from coord_ros.config_files import load_resolved_scenario
-from coord_ros.ros_io import decode_command, msg_to_group, msg_to_pose, msg_to_vec6
+from coord_ros.ros_io import (
+    JUNCTION_PREDICTION,
+    decode_command,
+    junction_wrench_topic,
+    msg_to_group,
+    msg_to_pose,
+    msg_to_vec6,
+)
 
 RECORDING = "recording"
 BAG = "bag"
@@ -76,15 +83,22 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
         "/object/joint_states_truth": "joints",
         "/coordinator/object_estimate": "estimate",
     }
+    junctions = scenario.object.tree.junction_names
+    for j in junctions:
+        wanted["/" + junction_wrench_topic(j)] = ("junction", j)
+    if junctions:
+        wanted["/" + JUNCTION_PREDICTION] = "prediction"
     for a in names:
         wanted[f"/{a}/grasp_wrench_truth"] = ("wrench", a)
         wanted[f"/{a}/command"] = ("command", a)
         wanted[f"/{a}/grasp_state"] = ("grasp", a)
         wanted[f"/{a}/mode"] = ("mode", a)
         wanted[f"/{a}/joint_states"] = ("effort", a)
-    as_bytes = ("command", "effort", "joints", "estimate")  # JointStates: decoded here, not by rclpy
+    as_bytes = ("command", "effort", "joints", "estimate", "prediction")  # JointStates: decoded here, not by rclpy
     raw = {t for t, w in wanted.items() if (w[0] if isinstance(w, tuple) else w) in as_bytes}
-    object_decoders = {"joints": JointStateDecoder(), "estimate": JointStateDecoder()}
+    object_decoders = {k: JointStateDecoder() for k in ("joints", "estimate", "prediction")}
+    sensed: dict[int, dict[str, np.ndarray]] = {}  # each stamp's junction wrenches, until all have come
+    m = len(junctions)
     switches, events, modes = [], [], {}
     last_stamp = None
     for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw):
@@ -123,6 +137,14 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
         elif kind == "estimate":
             _, _, _, x, xd, _ = object_decoders[kind].decode(msg)
             ev.add_object_estimate(stamp, x, xd)
+        elif kind == "junction":
+            sensed.setdefault(stamp, {})[arm] = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
+            if len(sensed[stamp]) == m:
+                ev.add_junction_wrenches(stamp, np.array([sensed.pop(stamp)[j] for j in junctions]))
+        elif kind == "prediction":
+            _, _, _, values, _, _ = object_decoders[kind].decode(msg)
+            values = np.asarray(values, dtype=float)
+            ev.add_junction_prediction(stamp, values[: 6 * m].reshape(m, 6), values[6 * m :])
     ev.drain()
     report = build_report(scenario, ev, runner, _sim_stats(out_dir, ev), switches, events)
     report["recording"] = {

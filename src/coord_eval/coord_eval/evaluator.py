@@ -9,6 +9,9 @@ graph's one-step command delay the lag is 2 steps.
 A parts-matching object adds its joints' truth (`add_object_joints`) and the
 coordinator's estimate of x (`add_object_estimate`), which is compared with the
 truth of the same stamp: the estimate at t_k comes from the contact states at t_k.
+Its junctions add the sensed wrench of each (`add_junction_wrenches`, measured at
+t_k like the grasp wrenches) and the coordinator's prediction of them
+(`add_junction_prediction`, of the command it is aligned with).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from coord_common.modes import COOPERATIVE
 from coord_common.object_model import ObjectModel, root_configuration, root_velocity_from_world
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory, joint_trajectory_of
-from coord_eval.report import RunLog, evaluate_sample
+from coord_eval.report import RunLog, evaluate_sample, junction_squeezes
 
 COMMAND_LAG_STEPS = 2
 GIVE_UP_STEPS = 50  # a command this many steps newer than a missing one: the missing one will never come
@@ -59,6 +62,11 @@ class Evaluator:
         self._estimates: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._truth_world: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.estimate_rows: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, x error, xd error)
+        # Junctions (every joint between parts): sensed wrenches by stamp, predictions by command stamp.
+        self.junction_names = scenario.object.tree.junction_names
+        self._junctions: dict[int, np.ndarray] = {}
+        self._junction_pred: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._junction_pred_last: tuple[np.ndarray, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ inputs
     def add_truth(self, ns: int, X: pin.SE3, twist: np.ndarray) -> None:
@@ -94,6 +102,19 @@ class Evaluator:
             newest = max(self._truth_world)
             for old in [k for k in self._estimates if k < newest]:
                 del self._estimates[old]
+
+    def add_junction_wrenches(self, ns: int, wrenches: np.ndarray) -> None:
+        """Each junction's sensed wrench at stamp ns (rows in junction order; [f; m] the parent
+        part applies to the child, junction frame)."""
+        W = np.asarray(wrenches, dtype=float).reshape(-1, 6)
+        if len(W) != len(self.junction_names):
+            raise ValueError(f"junction wrenches: {len(W)} for {len(self.junction_names)} junctions")
+        self._junctions[ns] = W
+
+    def add_junction_prediction(self, ns: int, wrenches: np.ndarray, squeeze: np.ndarray) -> None:
+        """The coordinator's predicted junction wrenches under the command of stamp ns, and the
+        size of each junction squeeze's F_Ic (N)."""
+        self._junction_pred[ns] = (np.asarray(wrenches, dtype=float).reshape(-1, 6), np.asarray(squeeze, dtype=float))
 
     def add_grasp_wrench(self, ns: int, arm: str, wrench: np.ndarray) -> None:
         """The wrench arm's grasp applies to the object at stamp ns (measured)."""
@@ -165,6 +186,8 @@ class Evaluator:
         for ns in sorted(self._odom):
             if len(self._wrench.get(ns, {})) < self.k or (self.joint_names and ns not in self._joints):
                 break
+            if self.junction_names and ns not in self._junctions:
+                break
             cmd_ns = ns - self.lag_ns
             if cmd_ns >= 0 and self.members_at(cmd_ns) and self._command_for(ns) is None:
                 # Wait for it: topics cross in flight, so only a command well past it
@@ -221,7 +244,17 @@ class Evaluator:
         )
         for old in [k for k in self._steps if k < ns]:
             del self._steps[old]
-        for store in (self._fs, self._fi):
+        if self.junction_names:
+            pred = self._junction_pred.get(cmd_ns, self._junction_pred_last)
+            self._junction_pred_last = pred
+            n = len(self.junction_names)
+            self.log.junction_meas.append(self._junctions.pop(ns))
+            self.log.junction_pred.append(np.full((n, 6), np.nan) if pred is None else pred[0])
+            sizes = len(junction_squeezes(self.scenario))
+            self.log.junction_squeeze.append(np.full(sizes, np.nan) if pred is None else pred[1])
+            for old in [k for k in self._junctions if k < ns]:
+                del self._junctions[old]
+        for store in (self._fs, self._fi, self._junction_pred):
             for old in [k for k in store if k < cmd_ns]:
                 del store[old]
 

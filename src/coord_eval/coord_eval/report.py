@@ -33,6 +33,9 @@ class RunLog:
     torque_step: list = field(default_factory=list)  # max over arms and joints of |tau_k - tau_k-1|, when known
     joint_pos: list = field(default_factory=list)  # object joint coordinates, truth (one per moving joint)
     joint_des: list = field(default_factory=list)  # their targets x_d(t)
+    junction_meas: list = field(default_factory=list)  # per junction [f; m] sensed (junction frame), objects with parts
+    junction_pred: list = field(default_factory=list)  # the coordinator's prediction of them under the aligned command
+    junction_squeeze: list = field(default_factory=list)  # each junction squeeze's F_Ic size then (N)
 
     def append(
         self,
@@ -219,6 +222,9 @@ def summarize(
         "torque_limit_margin_min": float(np.nanmin(margin)) if np.isfinite(margin).any() else None,
         "samples": n,
     }
+    if scenario.object.tree.junction_names and len(A["junction_meas"]) == n:
+        at_rest = A["quasi_static"].astype(bool) & (A["t"] > 10 * scenario.dt)
+        report.update(junction_metrics(scenario, A, at_rest))
     names = scenario.object.joint_names
     if names:  # per object joint, in its own unit (rad or m)
         ej = A["joint_pos"] - A["joint_des"]
@@ -227,6 +233,86 @@ def summarize(
         report["joint_units"] = dict(zip(names, joint_units(scenario)))
     report.update(extra or {})
     return report
+
+
+def junction_squeezes(scenario: Scenario) -> list:
+    """The scenario's squeezes at junctions, in order."""
+    return [s for s in scenario.controller.squeeze if s.junction is not None]
+
+
+def junction_axes(scenario: Scenario) -> dict[str, np.ndarray]:
+    """Each junction's squeeze axis (unit, junction axes): its squeeze's, else the joint's own
+    (z for a fixed joint)."""
+    tree = scenario.object.tree
+    out = {j: tree.parts[p].joint.unit_axis for j, p in tree.junction_part.items()}
+    for s in junction_squeezes(scenario):
+        if s.axis is not None:
+            out[s.junction] = np.asarray(s.axis, dtype=float) / np.linalg.norm(s.axis)
+    return out
+
+
+def junction_metrics(scenario: Scenario, A: dict, at_rest: np.ndarray) -> dict:
+    """Per junction, from the sensed wrenches: the compression along its axis against the
+    commanded squeeze f_I (0 without one), its minimum, the fraction of samples in tension
+    (compression < 0; null without a squeeze), the RMS of the other components (the force across the axis, and the
+    moment), also split into the samples at rest and in motion, and the prediction's error."""
+    names = scenario.object.tree.junction_names
+    W, Wp = np.asarray(A["junction_meas"]), np.asarray(A["junction_pred"])
+    axes = junction_axes(scenario)
+    commanded = {s.junction: s.force for s in junction_squeezes(scenario)}
+    modes = {s.junction: s.mode for s in junction_squeezes(scenario)}
+
+    def rms(x: np.ndarray) -> float | None:
+        return float(np.sqrt(np.mean(x**2))) if x.size else None
+
+    out: dict[str, dict] = {k: {} for k in JUNCTION_KEYS}
+    for r, j in enumerate(names):
+        u, f_I = axes[j], commanded.get(j, 0.0)
+        f, m = W[:, r, :3], W[:, r, 3:]
+        s = f @ u
+        shear = np.linalg.norm(f - s[:, None] * u, axis=1)
+        moment = np.linalg.norm(m, axis=1)
+        ok = np.all(np.isfinite(Wp[:, r]), axis=1)
+        values = {
+            "junction_axis": u.tolist(),
+            "junction_squeeze_mode": modes.get(j),
+            "junction_force_commanded_N": f_I,
+            "junction_force_min_N": float(s.min()),
+            "junction_force_max_N": float(s.max()),
+            "junction_force_rms_error_N": rms(s - f_I),
+            # Tension: losing a commanded squeeze; without one the axis force only wavers about 0.
+            "junction_tension_fraction": float(np.mean(s < 0.0)) if j in commanded else None,
+            "junction_shear_rms_N": rms(shear),
+            "junction_moment_rms_Nm": rms(moment),
+            "junction_shear_rms_at_rest_N": rms(shear[at_rest]),
+            "junction_moment_rms_at_rest_Nm": rms(moment[at_rest]),
+            "junction_shear_rms_in_motion_N": rms(shear[~at_rest]),
+            "junction_moment_rms_in_motion_Nm": rms(moment[~at_rest]),
+            "junction_prediction_rms_error_N": rms(np.linalg.norm(f[ok] - Wp[ok, r, :3], axis=1)),
+            "junction_prediction_rms_error_Nm": rms(np.linalg.norm(m[ok] - Wp[ok, r, 3:], axis=1)),
+        }
+        for k, v in values.items():
+            out[k][j] = v
+    return out
+
+
+JUNCTION_KEYS = (
+    "junction_axis",
+    "junction_squeeze_mode",
+    "junction_force_commanded_N",
+    "junction_force_min_N",
+    "junction_force_max_N",
+    "junction_force_rms_error_N",
+    "junction_tension_fraction",
+    "junction_shear_rms_N",
+    "junction_moment_rms_Nm",
+    "junction_shear_rms_at_rest_N",
+    "junction_moment_rms_at_rest_Nm",
+    "junction_shear_rms_in_motion_N",
+    "junction_moment_rms_in_motion_Nm",
+    "junction_prediction_rms_error_N",
+    "junction_prediction_rms_error_Nm",
+)
 
 
 def joint_units(scenario: Scenario) -> list[str]:
@@ -360,6 +446,70 @@ def write_outputs(out_dir: str, log: RunLog, report: dict, scenario: Scenario) -
     )
     plot_tracking(os.path.join(out_dir, "tracking.png"), A, scenario, report)
     plot_distribution(os.path.join(out_dir, "distribution.png"), A, scenario)
+    if scenario.object.tree.junction_names and len(A["junction_meas"]) == len(A["t"]):
+        write_junctions(out_dir, A, scenario)
+
+
+def write_junctions(out_dir: str, A: dict, scenario: Scenario) -> None:
+    """junctions.csv (per junction the sensed and the predicted wrench, the compression along
+    its axis, and each junction squeeze's F_Ic size) and junction.png. Kept apart from
+    timeseries.csv, whose columns stay as they were."""
+    names = scenario.object.tree.junction_names
+    axes = junction_axes(scenario)
+    W, Wp = np.asarray(A["junction_meas"]), np.asarray(A["junction_pred"])
+    comps = ("fx", "fy", "fz", "mx", "my", "mz")
+    cols, rows = ["t"], [A["t"][:, None]]
+    for r, j in enumerate(names):
+        cols += [f"{j}_meas_{c}" for c in comps] + [f"{j}_pred_{c}" for c in comps] + [f"{j}_compression"]
+        rows += [W[:, r], Wp[:, r], (W[:, r, :3] @ axes[j])[:, None]]
+    for i, s in enumerate(junction_squeezes(scenario)):
+        cols.append(f"squeeze{i}_{s.junction}_command")
+        rows.append(np.asarray(A["junction_squeeze"])[:, i : i + 1])
+    np.savetxt(
+        os.path.join(out_dir, "junctions.csv"), np.hstack(rows), delimiter=",", header=",".join(cols), comments=""
+    )
+    plot_junctions(os.path.join(out_dir, "junction.png"), A, scenario)
+
+
+def plot_junctions(path: str, A: dict, scenario: Scenario) -> None:
+    """Per junction: the sensed compression along its axis against the commanded squeeze and
+    the prediction (tension shaded), and the force across the axis and the moment."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = scenario.object.tree.junction_names
+    axes = junction_axes(scenario)
+    commanded = {s.junction: s for s in junction_squeezes(scenario)}
+    W, Wp = np.asarray(A["junction_meas"]), np.asarray(A["junction_pred"])
+    t = A["t"]
+    fig, ax = plt.subplots(2 * len(names), 1, figsize=(10, 5.0 * len(names)), sharex=True)
+    for r, j in enumerate(names):
+        u = axes[j]
+        s = W[:, r, :3] @ u
+        top, bottom = ax[2 * r], ax[2 * r + 1]
+        top.plot(t, s, label="compression, measured")
+        top.plot(t, Wp[:, r, :3] @ u, ":", label="predicted (coordinator)")
+        sq = commanded.get(j)
+        f_I = 0.0 if sq is None else sq.force
+        top.axhline(f_I, color="k", ls="--", lw=1.0, label=f"commanded f_I = {f_I:g} N")
+        top.fill_between(t, s, 0.0, where=s < 0.0, color="r", alpha=0.3, label="tension")
+        mode = "no squeeze" if sq is None else f"mode {sq.mode}"
+        top.set_ylabel(f"{j}: along {np.round(u, 3).tolist()} [N]")
+        top.set_title(f"{scenario.name}: junction {j} ({mode}; {scenario.distribution.method}, "
+                      f"P from {scenario.distribution.weights})")
+        f = W[:, r, :3]
+        bottom.plot(t, np.linalg.norm(f - (f @ u)[:, None] * u, axis=1), label="shear (across the axis) [N]")
+        bottom.plot(t, np.linalg.norm(W[:, r, 3:], axis=1), label="moment [N·m]")
+        bottom.set_ylabel(f"{j}: other components")
+    for x in ax:
+        x.grid(True, alpha=0.3)
+        x.legend(loc="upper right", fontsize=7, ncol=2)
+    ax[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 def plot_distribution(path: str, A: dict, scenario: Scenario) -> None:
