@@ -37,6 +37,7 @@ from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
+    JUNCTION_PREDICTION,
     OBJECT_ESTIMATE,
     STATE_QOS,
     STATE_SUB_QOS,
@@ -44,6 +45,8 @@ from coord_ros.ros_io import (
     command_encoder,
     decode_contact_state,
     group_to_msg,
+    junction_prediction_names,
+    junction_wrench_topic,
     msg_to_pose,
     msg_to_vec6,
     object_estimate_names,
@@ -126,6 +129,11 @@ class CoordinatorNode(Node):
                 )
         if source == "object_odom":
             self.create_subscription(Odometry, "object/odom", self._on_object, CONTROL_QOS)
+        # A squeeze at a junction in measured mode (memo 3.3, solution 1): the junction's sensor, every step.
+        for j in sorted({s.junction for s in scn.controller.squeeze if s.junction and s.mode == "measured"}):
+            self.create_subscription(
+                WrenchStamped, junction_wrench_topic(j), lambda m, j=j: self._on_junction(j, m), CONTROL_QOS
+            )
         self.err_pub = self.create_publisher(TwistStamped, "coordinator/error", CONTROL_QOS)
         # F_Ic of the step, 6 per scenario arm (zero outside the group), named <arm>/f_x ... <arm>/m_z.
         self.fi_pub = self.create_publisher(JointState, "coordinator/internal_force", CONTROL_QOS)
@@ -143,7 +151,26 @@ class CoordinatorNode(Node):
             self.estimate_pub = self.create_publisher(JointState, OBJECT_ESTIMATE, CONTROL_QOS)
             self._estimate = JointStateEncoder(WORLD_FRAME, names, len(names), len(names))
             self._rec_estimate = rec.channel(OBJECT_ESTIMATE, JointState, CONTROL_QOS)
+        self.prediction_pub = None  # an object with junctions: their predicted wrenches under F_s
+        junctions = scn.object.tree.junction_names
+        if junctions:
+            squeezed = [s.junction for s in scn.controller.squeeze if s.junction is not None]
+            names = junction_prediction_names(junctions, squeezed)
+            self.prediction_pub = self.create_publisher(JointState, JUNCTION_PREDICTION, CONTROL_QOS)
+            self._prediction = JointStateEncoder(WORLD_FRAME, names, len(names))
+            self._rec_prediction = rec.channel(JUNCTION_PREDICTION, JointState, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
+
+    def _on_junction(self, junction: str, msg: WrenchStamped) -> None:
+        try:
+            if msg.header.frame_id != junction:
+                raise ValueError(f"in frame {msg.header.frame_id!r}, expected the junction frame {junction!r}")
+            wrench = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
+            out = self.core.on_junction_wrench(junction, stamp_ns(msg.header.stamp), wrench)
+        except ValueError as exc:
+            self.rejections.reject(junction_wrench_topic(junction), exc)
+            return
+        self._publish(out)
 
     def _on_contact(self, arm: str, data: bytes) -> None:
         try:
@@ -246,12 +273,18 @@ class CoordinatorNode(Node):
             position, velocity = state_to_world(*self.core.last_estimate[1:])
             estimate = self._estimate.encode(ns, position, velocity)
             rec.record_raw(self._rec_estimate, estimate, ns)
+        prediction = None
+        if self.prediction_pub is not None:
+            values = np.concatenate([out.junction_wrenches.ravel(), out.junction_squeeze])
+            prediction = self._prediction.encode(ns, values)
+            rec.record_raw(self._rec_prediction, prediction, ns)
         if live:
             self.fi_pub.publish(fi_data)
             self.err_pub.publish(self._err)
             if estimate is not None:
                 self.estimate_pub.publish(estimate)
-
+            if prediction is not None:
+                self.prediction_pub.publish(prediction)
 
     def destroy_node(self):
         self.rec.close()

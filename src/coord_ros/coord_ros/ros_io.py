@@ -11,7 +11,9 @@ its arm's namespace <arm>). REP 103 frames, SI units:
   <arm>/grasp_wrench_truth          geometry_msgs/WrenchStamped  bridge, evaluation only (recorded every step)
   object/odom_truth                 nav_msgs/Odometry            bridge, evaluation only (recorded every step)
   object/joint_states_truth         sensor_msgs/JointState       bridge, evaluation only: object joints
+  object/<joint>/wrench             geometry_msgs/WrenchStamped  bridge: a junction's F/T sensor (recorded every step)
   coordinator/object_estimate       sensor_msgs/JointState       coordinator: its x, xd (objects with joints)
+  coordinator/junction_wrenches     sensor_msgs/JointState       coordinator: predicted junction wrenches, decimated
   object/odom                       nav_msgs/Odometry            optional external estimate
   coordinator/error                 geometry_msgs/TwistStamped   coordinator diagnostics, decimated
   coordinator/internal_force        sensor_msgs/JointState       F_Ic commanded, 6 per arm, decimated
@@ -37,6 +39,20 @@ from coord_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 WORLD_FRAME = "world"
 OBJECT_JOINTS_TRUTH = "object/joint_states_truth"  # a parts-matching object's joints, from the simulator
 OBJECT_ESTIMATE = "coordinator/object_estimate"  # the coordinator's x and xd (state_to_world's form)
+JUNCTION_PREDICTION = "coordinator/junction_wrenches"  # the coordinator's predicted junction wrenches
+
+
+def junction_wrench_topic(junction: str) -> str:
+    """A junction's force/torque sensor: geometry_msgs/WrenchStamped, [f; m] the parent part applies
+    to the child at the junction frame (frame_id the joint's name), docs/junctions.md."""
+    return f"object/{junction}/wrench"
+
+
+def junction_prediction_names(junctions: list[str], squeezes: list[str]) -> list[str]:
+    """The entries of coordinator/junction_wrenches: each junction's predicted [f; m], then the
+    size of each junction squeeze's F_Ic, `squeeze<i>/<junction>` (i among the junction squeezes)."""
+    parts = ("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
+    return [f"{j}/{c}" for j in junctions for c in parts] + [f"squeeze{i}/{j}" for i, j in enumerate(squeezes)]
 
 # Reliable, and deep enough that a subscriber lagging under load (the recorder on
 # 2 busy cores) loses nothing: with depth 10 it sometimes dropped a sample.

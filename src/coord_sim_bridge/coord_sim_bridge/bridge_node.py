@@ -4,7 +4,9 @@ Per arm it publishes /<arm>/joint_states and subscribes
 /<arm>/effort_controller/commands, as joint_state_broadcaster and a
 forward_command_controller on the effort interface do, so that a real driver
 replaces this node by remapping alone. Evaluation-only truth topics and the
-/<arm>/grasp service are extra. Parameters: docs/interfaces.md.
+/<arm>/grasp service are extra, and so is a force/torque sensor at each junction
+between the object's parts (object/<joint>/wrench, as a real sensor's driver would
+publish it). Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from coord_ros.ros_io import (
     LATCHED_QOS,
     OBJECT_JOINTS_TRUTH,
     WORLD_FRAME,
+    junction_wrench_topic,
     odom_fill,
     set_stamp,
     topic,
@@ -172,6 +175,18 @@ class SimBridgeNode(Node):
             self.joints_pub = self.create_publisher(JointState, OBJECT_JOINTS_TRUTH, CONTROL_QOS)
             nj = len(self.object_joint_names)
             self._joints_enc = JointStateEncoder("", self.object_joint_names, nj, nj)
+        # Each junction's force/torque sensor: recorded every step; published every step for the coordinator
+        # when a squeeze in measured mode uses it, else with the live truth.
+        self.junction_names = list(scn.object.tree.junction_names)
+        self.sensed_junctions = {s.junction for s in scn.controller.squeeze if s.junction and s.mode == "measured"}
+        self.junction_pub = {
+            j: self.create_publisher(WrenchStamped, junction_wrench_topic(j), CONTROL_QOS) for j in self.junction_names
+        }
+        self._junction_msg = {}
+        for j in self.junction_names:
+            msg = WrenchStamped()
+            msg.header.frame_id = j
+            self._junction_msg[j] = msg
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         # The recording: every published step, and the truth the evaluation needs, in-process.
         self.rec = rec = NodeRecording(self, p.record_dir)
@@ -182,6 +197,9 @@ class SimBridgeNode(Node):
         self._rec_clock = rec.channel("/clock", Clock, CONTROL_QOS)
         if self.joints_pub is not None:
             self._rec_joints = rec.channel(OBJECT_JOINTS_TRUTH, JointState, CONTROL_QOS)
+        self._rec_junction = {
+            j: rec.channel(junction_wrench_topic(j), WrenchStamped, CONTROL_QOS) for j in self.junction_names
+        }
         for a in self.names:
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
         self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
@@ -281,12 +299,30 @@ class SimBridgeNode(Node):
             data = self._js_msgs[a].encode(ns, q, v, eff)
             self.js_pub[a].publish(data)
             rec.record_raw(self._rec_js[a], data, ns)
+        W = None
+        if self.sensed_junctions:  # on the control path: the coordinator's measured mode waits for them
+            W = self.cell.junction_wrenches()
+            for r, j in enumerate(self.junction_names):
+                if j in self.sensed_junctions:
+                    msg = self._junction_msg[j]
+                    set_stamp(msg.header.stamp, ns)
+                    vec6_to_msg(W[r], msg.wrench.force, msg.wrench.torque)
+                    self.junction_pub[j].publish(msg)
         self._t_pub = time.monotonic()
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(ns, 1_000_000_000)
         self.clock_pub.publish(self._clock_msg)
         live = self.publish_truth and self.k % self._truth_every == 0
         if not (rec or live):
             return
+        if self.junction_names:
+            W = self.cell.junction_wrenches() if W is None else W
+            for r, j in enumerate(self.junction_names):
+                msg = self._junction_msg[j]
+                set_stamp(msg.header.stamp, ns)
+                vec6_to_msg(W[r], msg.wrench.force, msg.wrench.torque)
+                rec.record(self._rec_junction[j], msg)
+                if live and j not in self.sensed_junctions:
+                    self.junction_pub[j].publish(msg)
         rec.record(self._rec_clock, self._clock_msg, ns)
         X, tw = self.cell.object_state()
         odom_fill(self._odom, ns, "object", X, tw)
