@@ -61,6 +61,12 @@ class DirectGraph:
             self.evaluator.traj = self.coordinator.law.trajectory
         self.capacity_every = max(1, int(round(scn.distribution.capacity_period_s / scn.dt)))
         self.has_joints = bool(scn.object.joint_names)
+        self.has_junctions = bool(scn.object.tree.junction_names)
+        self.junction_names = scn.object.tree.junction_names
+        # The junctions whose squeeze is in measured mode: their sensed wrench goes to the coordinator every step.
+        self.sensed_junctions = sorted(
+            {s.junction for s in scn.controller.squeeze if s.junction is not None and s.mode == "measured"}
+        )
         self.k = 0
         self._states = 0
         self._group_version = -1
@@ -137,6 +143,8 @@ class DirectGraph:
         self.evaluator.add_truth(ns, wire_roundtrip(X), tw)
         if self.has_joints:  # as /object/joint_states_truth carries them
             self.evaluator.add_object_joints(ns, *self.cell.object_joint_state())
+        if self.has_junctions:  # as /object/<joint>/wrench carries them
+            self.evaluator.add_junction_wrenches(ns, self.cell.junction_wrenches())
         for a in self.names:
             self.evaluator.add_grasp_wrench(ns, a, self.cell.grasp_wrench(a))
 
@@ -154,6 +162,10 @@ class DirectGraph:
             contacts[a] = (wire_roundtrip(X), twist)  # as /<arm>/contact_odom carries it
             self._publish_mode(a)
         out = None
+        if self.sensed_junctions:  # the bridge publishes them with the joint states, sensed over the last step
+            W = self.cell.junction_wrenches()
+            for j in self.sensed_junctions:
+                out = self.coordinator.on_junction_wrench(j, ns, W[self.junction_names.index(j)]) or out
         for a in self.names:
             out = self.coordinator.on_contact(a, ns, *contacts[a]) or out
         if self._states % self.capacity_every == 0:  # capacities (32) after the contact states
@@ -177,6 +189,8 @@ class DirectGraph:
             self.evaluator.add_internal_force(ns, fi)
             if self.has_joints:  # as /coordinator/object_estimate carries it
                 self.evaluator.add_object_estimate(ns, *state_to_world(*self.coordinator.last_estimate[1:]))
+            if self.has_junctions:  # as /coordinator/junction_wrenches carries them
+                self.evaluator.add_junction_prediction(ns, out.junction_wrenches, out.junction_squeeze)
         # The sequencer acts on /clock of this step: its calls land while the step is
         # under way, and take effect from the next stamp on.
         self._play_schedule(seconds(ns))
