@@ -178,15 +178,17 @@ class PyBulletCell:
         self.part_link = {name: i - 1 for name, i in index.items()}
         self.object_joints = [self.part_link[tree.joint_part[j]] for j in tree.joint_names]  # moving ones, in x order
         for i in self.part_link.values():
-            p.changeDynamics(
-                self.object,
-                i,
-                localInertiaDiagonal=diagonals[i + 1].tolist(),
-                linearDamping=0.0,
-                angularDamping=0.0,
-                physicsClientId=c,
-            )
+            p.changeDynamics(self.object, i, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
             p.setCollisionFilterGroupMask(self.object, i, 0, 0, physicsClientId=c)
+        # PyBullet 3.2.7 applies a localInertiaDiagonal given together with a damping to the base, whatever
+        # the link (tests/test_junctions.py), so the inertias are set on their own. A link keeps PyBullet's
+        # own, from its box in the inertial frame, where that is the scenario's to roundoff (a solid box):
+        # the shipped runs stay bit for bit as they were.
+        p.changeDynamics(self.object, -1, localInertiaDiagonal=diagonals[0].tolist(), physicsClientId=c)
+        for i in self.part_link.values():
+            have = np.array(p.getDynamicsInfo(self.object, i, physicsClientId=c)[2])
+            if i >= 0 and not np.allclose(have, diagonals[i + 1], rtol=1e-12, atol=0.0):
+                p.changeDynamics(self.object, i, localInertiaDiagonal=diagonals[i + 1].tolist(), physicsClientId=c)
         for link, j in zip(self.object_joints, tree.joints):
             dyn = {"jointDamping": j.damping}
             if j.limits is not None:
