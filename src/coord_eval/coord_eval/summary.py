@@ -36,6 +36,19 @@ def summary_lines(r: dict, path: str) -> list[str]:
             f"{r['estimate_rms_orientation_error_rad'] * 1e3:.5f} mrad "
             f"(against PyBullet, {r['estimate_samples']} steps)"
         )
+    for j, f_I in (r.get("junction_force_commanded_N") or {}).items():  # junctions between parts
+        tension = r["junction_tension_fraction"][j]
+        lines.append(
+            f"  junction {j:<9} along {r['junction_axis'][j]}: commanded {f_I:.3f} N "
+            f"({r['junction_squeeze_mode'][j] or 'no squeeze'}), measured min {r['junction_force_min_N'][j]:.3f} N, "
+            f"RMS error {r['junction_force_rms_error_N'][j]:.4f} N"
+            + ("" if tension is None else f", in tension {tension * 100:.2f} % of the time")
+        )
+        lines.append(
+            f"  {'':<18} shear RMS {r['junction_shear_rms_N'][j]:.4f} N, moment RMS "
+            f"{r['junction_moment_rms_Nm'][j]:.4f} N*m; "
+            f"prediction RMS error {r['junction_prediction_rms_error_N'][j]:.4f} N"
+        )
     if r.get("mode_switches") is not None:
         lines.append(
             f"  mode switches      {len(r['mode_switches'])}; object deviation within 0.5 s after a switch "
@@ -47,7 +60,8 @@ def summary_lines(r: dict, path: str) -> list[str]:
             f"  schedule           {len(r['schedule_events'])} events, "
             + ("all as expected" if r["schedule_as_expected"] else f"NOT as expected: {bad}")
         )
-    lines.append(f"  written: {path}, timeseries.csv, tracking.png")
+    more = ", junctions.csv, junction.png" if r.get("junction_force_commanded_N") else ""
+    lines.append(f"  written: {path}, timeseries.csv, tracking.png{more}")
     return lines
 
 
