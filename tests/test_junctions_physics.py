@@ -145,18 +145,24 @@ def test_plate_and_bolt_in_model_mode_through_the_multi_process_graph(tmp_path):
     assert header[:2] == ["t", "seat_meas_fx"] and header[-1] == "squeeze0_seat_command"
 
 
-def test_graph_equals_direct_with_the_junction_sensor_on_the_control_path(tmp_path):
+@pytest.mark.parametrize("mode", ["measured", "margin"])
+def test_graph_equals_direct_with_the_junction_sensor_on_the_control_path(mode, tmp_path):
     """Measured mode: the bridge publishes the junction's wrench with the joint states and the
-    coordinator's step waits for it; the direct runner hands it over synchronously. 2 s of
-    plate_and_bolt: the same time series and junction series, to the last bit."""
+    coordinator's step waits for it; the direct runner hands it over synchronously. Margin mode:
+    the path's peak is sampled once, before the run (a group's law made mid-run for the leave
+    check had sampled it again, and the arms held while they waited). 2 s of plate_and_bolt:
+    never a hold, and the same time series and junction series, to the last bit."""
     from coord_bringup.direct_run import main as direct_main
     from coord_bringup.graph import run_in_process
     from coord_ros.bag import bag_topics
 
-    overrides = ["duration=2.0", squeeze("measured")]
+    overrides = ["duration=2.0", squeeze(mode)]
     graph = tmp_path / "graph"
-    report = run_in_process(PLATE, overrides, str(graph), timeout_s=300)
+    seen: dict = {}
+    report = run_in_process(PLATE, overrides, str(graph), timeout_s=300, inspect=seen.update)
     assert report["missed_steps"] == 0
+    holds = {k: n.core.hold_steps for k, n in seen.items() if k.startswith("arm_module_")}
+    assert len(holds) == 2 and all(h == {} for h in holds.values()), holds
     topics = bag_topics(graph / "bag")
     assert topics["/object/seat/wrench"].count == report["steps"] + 1
     assert topics["/coordinator/junction_wrenches"].count >= report["steps"]

@@ -22,6 +22,7 @@ from coord_coordinator.coordinator_law import (
     CoordinatorOutput,
     check_weights,
     coordinator_from_scenario,
+    junction_margin,
 )
 from coord_coordinator.distributors import make_split
 from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_estimator
@@ -75,6 +76,11 @@ class CoordinatorCore:
         self.junction_sources = [JUNCTION_SOURCE + s.junction for _, s in self.measured]
         self.junction_correction = np.zeros(sum(1 for s in scenario.controller.squeeze if s.junction is not None))
         self._first_law_ns: int | None = None  # the first stamp a law was computed at
+        # The margin mode's addition, computed once here: a law made for a group mid-run (the leave
+        # check's) must not sample the whole path while the arms wait (their command would time out).
+        self.junction_margin = None
+        if any(s.junction is not None and s.mode == "margin" for s in scenario.controller.squeeze):
+            self.junction_margin = junction_margin(scenario)
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
 
@@ -89,7 +95,7 @@ class CoordinatorCore:
 
     def _law_for(self, members: tuple[str, ...]) -> CoordinatorLaw:
         if members not in self._laws:
-            self._laws[members] = coordinator_from_scenario(self.scenario, list(members))
+            self._laws[members] = coordinator_from_scenario(self.scenario, list(members), self.junction_margin)
         return self._laws[members]
 
     def parts_without_arm(self, arms: list[str]) -> list[str]:
@@ -261,7 +267,7 @@ class CoordinatorCore:
         t = seconds(ns - self.sync.origin[ref])
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
-        self._correct_junctions(ns, step)
+        self.correct_junctions(ns, step)
         distribute = self.split.distributor(members, self.law)
         out = self.law.compute(
             t,
@@ -277,7 +283,7 @@ class CoordinatorCore:
         self._last_accel = (tuple(members), out.accel)
         return out
 
-    def _correct_junctions(self, ns: int, step: dict) -> None:
+    def correct_junctions(self, ns: int, step: dict) -> None:
         """`measured` mode: c += gain dt (f_I - u . f_sensed). The wrench sensed at a stamp answers the
         command of two steps before, so the first two steps of the law are not integrated."""
         if self._first_law_ns is None:

@@ -229,10 +229,18 @@ class CoordinatorLaw:
             f_s = distribute(G, P, f, psi, F_Ic) + F_Ic
         out = CoordinatorOutput(psi, f_s, e, ed, a, F_Ic, dropped)
         if jm is not None:
-            self._predict_junctions(out, q, v, sizes, load_scale, relieve_junctions)
+            self.predict_junctions(out, q, v, sizes, load_scale, relieve_junctions)
         return out
 
-    def _predict_junctions(self, out, q, v, sizes, load_scale: float, relieved: bool) -> None:
+    def predict_junctions(
+        self,
+        out: CoordinatorOutput,
+        q: np.ndarray,
+        v: np.ndarray,
+        sizes: np.ndarray | None,
+        load_scale: float,
+        relieved: bool,
+    ) -> None:
         """Each junction's wrench under f_s, from the parts' inertias (the object's acceleration
         under f_s, M_o^-1 (G f_s - N_o), which F_Ic in null(G) leaves as it is). `model` mode
         (solution 2) then adds to its F_Ic, in null(G), what makes the predicted squeeze along
@@ -284,9 +292,23 @@ def part_mass_weights(scenario, arm_names: list[str]) -> np.ndarray:
     return np.concatenate([np.diag(scenario.controller.weights[a]) / m for a, m in zip(arm_names, masses)])
 
 
-def junction_squeezes_of(scenario, model: ObjectModel, junctions: JunctionModel, trajectory) -> list[JunctionSqueeze]:
-    """The scenario's squeezes at junctions, with the `margin` mode's peak inertial force."""
-    out, margin = [], None
+def junction_margin(scenario, model: ObjectModel | None = None) -> float:
+    """The `margin` mode's addition (memo 3.3, solution 3): the path's peak sum_p m_p |a_p| with
+    the controller's part masses. It depends on the path and the parts alone, not on the group:
+    compute it once (a sample every dt)."""
+    if model is None:
+        model = ObjectModel.for_arms(scenario, scenario.arm_names, scenario.controller.object_mass_scale)
+    trajectory = SE3Trajectory.from_waypoints(scenario.waypoints)
+    samples = path_samples(trajectory, joint_trajectory_of(scenario.waypoints), scenario.dt)
+    return peak_part_inertial_force(model, samples)
+
+
+def junction_squeezes_of(
+    scenario, model: ObjectModel, junctions: JunctionModel, margin: float | None = None
+) -> list[JunctionSqueeze]:
+    """The scenario's squeezes at junctions, with the `margin` mode's peak inertial force
+    (`margin`, computed here if not given)."""
+    out = []
     tree = scenario.object.tree
     for s in scenario.controller.squeeze:
         if s.junction is None:
@@ -296,15 +318,17 @@ def junction_squeezes_of(scenario, model: ObjectModel, junctions: JunctionModel,
         extra = 0.0
         if s.mode == "margin":
             if margin is None:
-                samples = path_samples(trajectory, joint_trajectory_of(scenario.waypoints), scenario.dt)
-                margin = peak_part_inertial_force(model, samples)
+                margin = junction_margin(scenario, model)
             extra = float(np.sign(s.force)) * margin
         out.append(JunctionSqueeze(junctions.index[s.junction], s.junction, s.force, s.mode, axis, extra))
     return out
 
 
-def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> CoordinatorLaw:
-    """The coordinator law of a scenario, over `arm_names` (default: all arms)."""
+def coordinator_from_scenario(
+    scenario, arm_names: list[str] | None = None, junction_margin: float | None = None
+) -> CoordinatorLaw:
+    """The coordinator law of a scenario, over `arm_names` (default: all arms); `junction_margin`:
+    the `margin` mode's addition when already known (it is the same for every group)."""
     names = arm_names or scenario.arm_names
     ctrl = scenario.controller
     model = ObjectModel.for_arms(scenario, names, ctrl.object_mass_scale)
@@ -322,7 +346,7 @@ def coordinator_from_scenario(scenario, arm_names: list[str] | None = None) -> C
     junctions, squeezes = None, []
     if scenario.object.tree.junction_names:
         junctions = JunctionModel(model, scenario.object.tree)
-        squeezes = junction_squeezes_of(scenario, model, junctions, trajectory)
+        squeezes = junction_squeezes_of(scenario, model, junctions, junction_margin)
     if scenario.distribution.weights == "part_mass":
         P = part_mass_weights(scenario, names)
     else:
