@@ -364,9 +364,10 @@ def test_predicted_junction_wrench_matches_pybullets_sensor_on_a_moving_object(c
 
 def test_pybullets_sensor_errs_on_a_rotating_floating_base():
     """The limit found (docs/junctions.md): PyBullet 3.2.7's sensor on a floating base adds a
-    velocity-product term once the base rotates (its joint-feedback pass recomputes the base's
-    bias at the updated velocities). The bolt turning at 2 rad/s about z while translating at
-    1 m/s: a few percent of the junction force. If this starts to hold, update the docs."""
+    velocity-product term once the base rotates (its joint-feedback pass after the constraint
+    solve adds velocity terms again). The bolt turning at 2 rad/s about z while moving at 1 m/s
+    along x, no force: the plate needs 0.34 N towards the axis, and the sensor reads 0.67 N
+    more, across. Bounded by the base's own bias m ω v (8 N). If this fails, update the docs."""
     from coord_sim_bridge.sim import PyBulletCell
 
     scn = load_scenario(PLATE, ["gravity=[0, 0, 0]"])
@@ -382,8 +383,9 @@ def test_pybullets_sensor_errs_on_a_rotating_floating_base():
         p.stepSimulation(physicsClientId=cell.client)
         predicted = jm.wrenches(q, v, jm.acceleration(q, v, np.zeros(12)), np.zeros(12))[0]
         sensed = cell.junction_wrenches()[0]
-        error = np.linalg.norm(sensed[:3] - predicted[:3]) / np.linalg.norm(predicted[:3])
-        assert 0.05 < error < 2.0, error
+        np.testing.assert_allclose(predicted, [-0.5 * 2.0**2 * 0.1689, 0, 0, 0, 0, 0], atol=1e-3)  # m w² r
+        error = np.linalg.norm(sensed[:3] - predicted[:3])
+        assert 0.1 < error < 4.0 * 2.0 * 1.0, error
     finally:
         cell.close()
 

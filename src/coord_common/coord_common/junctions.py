@@ -250,17 +250,19 @@ def peak_part_inertial_force(obj: ObjectModel, samples) -> float:
 def part_mass_shares(tree: ObjectTree, grasp_parts: list[str]) -> np.ndarray:
     """Memo 3.2, example (1): the mass each grasp carries when the load shares follow the
     parts' masses. A part's mass is shared among the grasps on it; a part no grasp holds
-    gives its mass to the nearest part up the tree that has one (else down, else to all)."""
+    gives its mass to the nearest part up the tree that has one; an unheld root gives its
+    own to the first held part below it (else to every grasp)."""
     held: dict[str, list[int]] = {}
     for i, p in enumerate(grasp_parts):
         held.setdefault(p, []).append(i)
+    root_carrier = next((p for p in tree.below(tree.root) if p in held), None)
     out = np.zeros(len(grasp_parts))
     for name, part in tree.parts.items():
         carrier = name
         while carrier not in held and tree.parts[carrier].joint is not None:
             carrier = tree.parts[carrier].joint.parent
         if carrier not in held:
-            carrier = next((p for p in tree.below(name) if p in held), None)
+            carrier = root_carrier
         grasps = held[carrier] if carrier is not None else list(range(len(grasp_parts)))
         out[grasps] += part.mass / len(grasps)
     return out

@@ -204,6 +204,10 @@ def _diagonal_for_capacity(v: dict[str, Any], path: str, ctx: Context) -> None:
 
 
 def _weights_fit_method(v: dict[str, Any], path: str, ctx: Context) -> None:
+    if v["weights"] == "part_mass" and v["method"] not in ("weighted", "qp", "junction"):
+        raise ConfigError(
+            join(path, "weights"), f"part_mass weights are for weighted, qp or junction, not {v['method']}"
+        )
     if v["method"] == "joint_space" and v["weights"] != "config":
         raise ConfigError(
             join(path, "weights"), "joint_space weights each joint by 1/tau_max; capacity weights are for weighted"
@@ -212,10 +216,6 @@ def _weights_fit_method(v: dict[str, Any], path: str, ctx: Context) -> None:
         raise ConfigError(join(path, "weights"), "squeeze_free is the Moore-Penrose split: it takes no weights")
     if v["method"] == "junction" and not ctx.scenario["object"].tree.junction_names:
         raise ConfigError(join(path, "method"), "junction needs an object with junctions (object.parts)")
-    if v["weights"] == "part_mass" and v["method"] not in ("weighted", "qp", "junction"):
-        raise ConfigError(
-            join(path, "weights"), f"part_mass weights are for weighted, qp or junction, not {v['method']}"
-        )
 
 
 def _friction_needs_qp(mu: float | None, path: str, ctx: Context) -> None:
