@@ -19,6 +19,7 @@ on it, and the forces of the moving joints that hang from it (docs/junctions.md)
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,7 @@ from coord_common.object_model import (
     root_configuration,
     root_velocity_from_world,
 )
+from coord_common.trajectory import JointTrajectory, SE3Trajectory
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,7 @@ def junctions_of(obj: ObjectModel, tree: ObjectTree) -> list[Junction]:
         hanging: list[int] = []
         if not j.moves:
             for p in cluster:
-                b, X = obj.part_placements[p]
+                _, X = obj.part_placements[p]
                 inertia += X.act(obj.part_inertias[p])  # X: part frame in the body's frame
             for p in tree.joint_part.values():  # moving joints that hang from the cluster
                 if tree.parts[p].joint.parent in cluster:
@@ -111,8 +113,9 @@ class JunctionModel:
     def __len__(self) -> int:
         return len(self.junctions)
 
-    def grasps_on(self, parts) -> list[int]:
+    def grasps_on(self, parts: Iterable[str]) -> list[int]:
         """Indices of the model's grasps that lie on any of `parts`."""
+        parts = set(parts)
         return [i for i, p in enumerate(self.obj.grasp_parts) if p in parts]
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -230,7 +233,7 @@ def point_acceleration(v: pin.Motion, a: pin.Motion, r: np.ndarray) -> np.ndarra
     return a.linear + np.cross(a.angular, r) + np.cross(w, v.linear + np.cross(w, r))
 
 
-def peak_part_inertial_force(obj: ObjectModel, samples) -> float:
+def peak_part_inertial_force(obj: ObjectModel, samples: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> float:
     """max over the path of sum_p m_p |a_p|, a_p the classical acceleration of part p's CoM:
     the largest inertial force any load share in [0, 1] can send through a junction (memo 3.3,
     solution (3)). `samples` yields (q, v, vdot) along the desired path."""
@@ -268,7 +271,9 @@ def part_mass_shares(tree: ObjectTree, grasp_parts: list[str]) -> np.ndarray:
     return out
 
 
-def path_samples(trajectory, joint_trajectory, dt: float):
+def path_samples(
+    trajectory: SE3Trajectory, joint_trajectory: JointTrajectory | None, dt: float
+) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(q, v, vdot) of the desired path x_d(t), every dt from 0 to its end."""
     n = int(np.ceil(trajectory.end_time / dt)) + 1
     for k in range(n):

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coord_common.config import Scenario
 from coord_common.distribution import (
     block_diag,
     internal_force,
@@ -283,7 +284,7 @@ def weight_matrix(weights: dict[str, np.ndarray], arm_names: list[str]) -> np.nd
     return block_diag([weights[a] for a in arm_names])
 
 
-def part_mass_weights(scenario, arm_names: list[str]) -> np.ndarray:
+def part_mass_weights(scenario: Scenario, arm_names: list[str]) -> np.ndarray:
     """P of `distribution.weights: part_mass` (memo 3.2, example (1)): each arm's block is
     diag(controller.weights.<a>) / m_a, m_a the mass of the part it holds shared among that
     part's arms, so that the load shares follow the ratio of the parts' masses."""
@@ -292,7 +293,7 @@ def part_mass_weights(scenario, arm_names: list[str]) -> np.ndarray:
     return np.concatenate([np.diag(scenario.controller.weights[a]) / m for a, m in zip(arm_names, masses)])
 
 
-def junction_margin(scenario, model: ObjectModel | None = None) -> float:
+def junction_margin(scenario: Scenario, model: ObjectModel | None = None) -> float:
     """The `margin` mode's addition (memo 3.3, solution 3): the path's peak sum_p m_p |a_p| with
     the controller's part masses. It depends on the path and the parts alone, not on the group:
     compute it once (a sample every dt)."""
@@ -304,7 +305,7 @@ def junction_margin(scenario, model: ObjectModel | None = None) -> float:
 
 
 def junction_squeezes_of(
-    scenario, model: ObjectModel, junctions: JunctionModel, margin: float | None = None
+    scenario: Scenario, model: ObjectModel, junctions: JunctionModel, margin: float | None = None
 ) -> list[JunctionSqueeze]:
     """The scenario's squeezes at junctions, with the `margin` mode's peak inertial force
     (`margin`, computed here if not given)."""

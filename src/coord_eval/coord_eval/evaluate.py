@@ -101,6 +101,11 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph") -> dic
     m = len(junctions)
     switches, events, modes = [], [], {}
     last_stamp = None
+    present = bag_topics(merged.bag_dir)
+    # A bag recorded before the junction sensors existed: evaluate it without them.
+    ev.expect_junctions = bool(junctions) and all(
+        any(t.endswith("/" + junction_wrench_topic(j)) for t in present) for j in junctions
+    )
     for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw):
         if last_stamp is not None and stamp != last_stamp:
             ev.drain()  # every message of the previous stamp is in

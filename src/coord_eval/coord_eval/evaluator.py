@@ -64,6 +64,7 @@ class Evaluator:
         self.estimate_rows: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, x error, xd error)
         # Junctions (every joint between parts): sensed wrenches by stamp, predictions by command stamp.
         self.junction_names = scenario.object.tree.junction_names
+        self.expect_junctions = bool(self.junction_names)  # False: a recording without the junction sensors
         self._junctions: dict[int, np.ndarray] = {}
         self._junction_pred: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._junction_pred_last: tuple[np.ndarray, np.ndarray] | None = None
@@ -186,7 +187,7 @@ class Evaluator:
         for ns in sorted(self._odom):
             if len(self._wrench.get(ns, {})) < self.k or (self.joint_names and ns not in self._joints):
                 break
-            if self.junction_names and ns not in self._junctions:
+            if self.expect_junctions and ns not in self._junctions:
                 break
             cmd_ns = ns - self.lag_ns
             if cmd_ns >= 0 and self.members_at(cmd_ns) and self._command_for(ns) is None:
@@ -244,7 +245,7 @@ class Evaluator:
         )
         for old in [k for k in self._steps if k < ns]:
             del self._steps[old]
-        if self.junction_names:
+        if self.expect_junctions:
             pred = self._junction_pred.get(cmd_ns, self._junction_pred_last)
             self._junction_pred_last = pred
             n = len(self.junction_names)
