@@ -23,6 +23,7 @@ from coord_coordinator.coordinator_law import (
     CoordinatorOutput,
     check_weights,
     coordinator_from_scenario,
+    junction_margin,
 )
 from coord_coordinator.distributors import make_split
 from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_estimator
@@ -31,6 +32,7 @@ from coord_coordinator.sync import StepSync
 
 LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
+JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
 
 class CoordinatorCore:
@@ -76,6 +78,20 @@ class CoordinatorCore:
         self.contact_bounds = {a: ContactStateBounds(scenario, a) for a in self.all_arms}
         self.rejected_contacts: dict[str, int] = {}  # implausible contact states, replaced by a prediction
         self.input_rejections: list[tuple[str, str]] = []  # (topic, why), for the node to log and drain
+        # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
+        # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
+        self.measured = [
+            (i, s) for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
+            if s.mode == "measured"
+        ]
+        self.junction_sources = [JUNCTION_SOURCE + s.junction for _, s in self.measured]
+        self.junction_correction = np.zeros(sum(1 for s in scenario.controller.squeeze if s.junction is not None))
+        self._first_law_ns: int | None = None  # the first stamp a law was computed at
+        # The margin mode's addition, computed once here: a law made for a group mid-run (the leave
+        # check's) must not sample the whole path while the arms wait (their command would time out).
+        self.junction_margin = None
+        if any(s.junction is not None and s.mode == "margin" for s in scenario.controller.squeeze):
+            self.junction_margin = junction_margin(scenario)
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
         # The load along the whole path (the object's, whichever arms carry it), once.
@@ -92,7 +108,7 @@ class CoordinatorCore:
 
     def _law_for(self, members: tuple[str, ...]) -> CoordinatorLaw:
         if members not in self._laws:
-            self._laws[members] = coordinator_from_scenario(self.scenario, list(members))
+            self._laws[members] = coordinator_from_scenario(self.scenario, list(members), self.junction_margin)
         return self._laws[members]
 
     def parts_without_arm(self, arms: list[str]) -> list[str]:
@@ -187,7 +203,7 @@ class CoordinatorCore:
         if len(self.alphas) < len(self.all_arms):
             return False
         members = self.group.members
-        if self.weights_mode == "config" or not members:
+        if self.weights_mode in ("config", "part_mass") or not members:
             return False
         form = "complement" if self.weights_mode == "capacity_complement" else "inverse"
         alphas = [np.maximum(self.alphas[a], 1e-6) for a in members]  # an exhausted direction: huge weight
@@ -212,6 +228,21 @@ class CoordinatorCore:
         if not isinstance(self.estimator, ExternalOdometry):
             raise ValueError("object odometry given, but the state comes from the contact states")
         self.sync.add(OBJECT_SOURCE, ns, (X, twist), needed=True)
+        return self._maybe_compute()
+
+    def on_junction_wrench(self, junction: str, ns: int, wrench: np.ndarray) -> CoordinatorOutput | None:
+        """A junction's sensed wrench ([f; m] the parent applies to the child, junction frame), for a
+        squeeze in `measured` mode; it is part of the step of its stamp."""
+        source = JUNCTION_SOURCE + junction
+        if source not in self.junction_sources:
+            raise ValueError(f"no squeeze in measured mode at junction {junction!r}")
+        wrench = np.asarray(wrench, dtype=float)
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            raise ValueError("junction wrench: 6 finite values expected")
+        try:
+            self.sync.add(source, ns, wrench, needed=bool(self.group.needed()))
+        except ValueError as exc:
+            raise ValueError(f"{junction}: junction wrench {exc}") from None
         return self._maybe_compute()
 
     def on_contact(self, arm: str, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
@@ -242,7 +273,7 @@ class CoordinatorCore:
     # ------------------------------------------------------------------ a step
     def _sources(self) -> list[str]:
         needed = self.group.needed()
-        return needed + list(self.estimator.sources) if needed else []
+        return needed + list(self.estimator.sources) + self.junction_sources if needed else []
 
     def _maybe_compute(self) -> CoordinatorOutput | None:
         out = None
@@ -279,8 +310,19 @@ class CoordinatorCore:
         self._last_t = t
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
+        self.correct_junctions(ns, step)
         distribute = self.split.distributor(members, self.law)
-        out = self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
+        out = self.law.compute(
+            t,
+            q,
+            v,
+            P,
+            distribute,
+            load_scale=lam,
+            pair_scales=scales,
+            junction_offsets=self.junction_correction if self.measured else None,
+            relieve_junctions=self.split.relieves_junctions,
+        )
         self._last_accel = (tuple(members), out.accel)
         # The group's can_leave flags (advisory: a request is judged afresh), after the
         # law so that its models are not disturbed: on a change, and every so often.
@@ -289,6 +331,19 @@ class CoordinatorCore:
             g.update_leave_checks()
             self._leave_flags_version, self._leave_flags_t = g.version, t
         return out
+
+    def correct_junctions(self, ns: int, step: dict) -> None:
+        """`measured` mode: c += gain dt (f_I - u . f_sensed). The wrench sensed at a stamp answers the
+        command of two steps before, so the first two steps of the law are not integrated."""
+        if self._first_law_ns is None:
+            self._first_law_ns = ns
+        if not self.measured or ns - self._first_law_ns < 2 * self.clock.dt_ns:
+            return
+        dt = self.clock.dt * self.period_steps
+        for (i, spec), source in zip(self.measured, self.junction_sources):
+            js = self.law.junction_squeezes[i]
+            sensed = float(js.axis @ step[source][1][:3])
+            self.junction_correction[i] += spec.gain * dt * (spec.force - sensed)
 
     def _compensate(self, q: np.ndarray, v: np.ndarray, t: float, members: list[str]):
         """The command computed now takes effect `predict_delay_steps` later and is held
