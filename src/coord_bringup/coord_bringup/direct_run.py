@@ -8,6 +8,10 @@ ROS 2 graph computes exactly this (docs/timing.md); here it runs in one process.
 
 With `--command-delay-steps 0` each arm applies the coordinator's output of the
 same step (no transport delay): the law itself, as (22) describes it.
+
+It prints the report on stdout and the one-line verdict on stderr, and exits as
+coord_eval.evaluate does: 0 passed, 1 a verdict bound exceeded, 2 a malformed
+scenario, 3 the run itself failed.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import json
 import os
 import sys
 import time
+import traceback
 
 import numpy as np
 
@@ -32,6 +37,7 @@ from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_eval.verdict import EXIT_RUN_FAILED, exit_code, verdict_line
 from coord_sim_bridge.driver import DriverStandIn
 from coord_sim_bridge.sim import PyBulletCell
 
@@ -61,6 +67,12 @@ class DirectGraph:
             self.evaluator.traj = self.coordinator.law.trajectory
         self.capacity_every = max(1, int(round(scn.distribution.capacity_period_s / scn.dt)))
         self.has_joints = bool(scn.object.joint_names)
+        self.has_junctions = bool(scn.object.tree.junction_names)
+        self.junction_names = scn.object.tree.junction_names
+        # The junctions whose squeeze is in measured mode: their sensed wrench goes to the coordinator every step.
+        self.sensed_junctions = sorted(
+            {s.junction for s in scn.controller.squeeze if s.junction is not None and s.mode == "measured"}
+        )
         self.k = 0
         self._states = 0
         self._group_version = -1
@@ -128,7 +140,7 @@ class DirectGraph:
             elif ev.action == "grasp":
                 self._grips.append((ev, out))
             else:
-                out.success, out.message = arm.request_cooperative(bool(ev.value))
+                out.success, out.message = self.coordinator.request_cooperative(ev.arm, bool(ev.value))
             self._publish_mode(ev.arm)
 
     def _truth(self, k: int) -> None:
@@ -137,6 +149,8 @@ class DirectGraph:
         self.evaluator.add_truth(ns, wire_roundtrip(X), tw)
         if self.has_joints:  # as /object/joint_states_truth carries them
             self.evaluator.add_object_joints(ns, *self.cell.object_joint_state())
+        if self.has_junctions:  # as /object/<joint>/wrench carries them
+            self.evaluator.add_junction_wrenches(ns, self.cell.junction_wrenches())
         for a in self.names:
             self.evaluator.add_grasp_wrench(ns, a, self.cell.grasp_wrench(a))
 
@@ -154,6 +168,10 @@ class DirectGraph:
             contacts[a] = (wire_roundtrip(X), twist)  # as /<arm>/contact_odom carries it
             self._publish_mode(a)
         out = None
+        if self.sensed_junctions:  # the bridge publishes them with the joint states, sensed over the last step
+            W = self.cell.junction_wrenches()
+            for j in self.sensed_junctions:
+                out = self.coordinator.on_junction_wrench(j, ns, W[self.junction_names.index(j)]) or out
         for a in self.names:
             out = self.coordinator.on_contact(a, ns, *contacts[a]) or out
         if self._states % self.capacity_every == 0:  # capacities (32) after the contact states
@@ -177,6 +195,8 @@ class DirectGraph:
             self.evaluator.add_internal_force(ns, fi)
             if self.has_joints:  # as /coordinator/object_estimate carries it
                 self.evaluator.add_object_estimate(ns, *state_to_world(*self.coordinator.last_estimate[1:]))
+            if self.has_junctions:  # as /coordinator/junction_wrenches carries them
+                self.evaluator.add_junction_prediction(ns, out.junction_wrenches, out.junction_squeeze)
         # The sequencer acts on /clock of this step: its calls land while the step is
         # under way, and take effect from the next stamp on.
         self._play_schedule(seconds(ns))
@@ -237,7 +257,9 @@ def run(
         graph.close()
     stats = graph.sim_stats(time.perf_counter() - wall0)
     events = [o.report_entry() for o in graph.sequence.outcomes]
-    report = build_report(scenario, graph.evaluator, "direct", stats, graph.switches, events)
+    report = build_report(
+        scenario, graph.evaluator, "direct", stats, graph.switches, events, steps_expected=n_steps
+    )
     return graph.evaluator.log, report
 
 
@@ -259,10 +281,19 @@ def main(argv: list[str] | None = None) -> int:
         f"running {scenario.name} ({len(scenario.arms)} arms, dt = {scenario.dt * 1e3:g} ms) without middleware",
         file=sys.stderr,
     )
-    log, report = run(scenario, args.duration, progress=True, command_delay_steps=args.command_delay_steps)
+    stale = os.path.join(out_dir, "report.json")
+    if os.path.exists(stale):  # a failed run must not leave an earlier run's report behind
+        os.remove(stale)
+    try:
+        log, report = run(scenario, args.duration, progress=True, command_delay_steps=args.command_delay_steps)
+    except Exception as exc:  # any failure of the run: its traceback, then one line and the run-failed code
+        traceback.print_exc()
+        print(f"FAILED {scenario.name}: the run failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
     write_outputs(out_dir, log, report, scenario)
     print(json.dumps(report, indent=2))
-    return 0
+    print(verdict_line(report), file=sys.stderr)
+    return exit_code(report["verdict"])
 
 
 if __name__ == "__main__":

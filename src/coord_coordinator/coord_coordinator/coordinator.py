@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from coord_common.config import Scenario
 from coord_common.distribution import capacity_weights, weighted_pinv
+from coord_common.input_checks import ContactStateBounds, StampGuard
 from coord_common.object_model import ObjectModel
 from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator_law import (
@@ -22,11 +23,16 @@ from coord_coordinator.coordinator_law import (
     CoordinatorOutput,
     check_weights,
     coordinator_from_scenario,
+    junction_margin,
 )
 from coord_coordinator.distributors import make_split
 from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_estimator
 from coord_coordinator.group import GroupMembership
 from coord_coordinator.sync import StepSync
+
+LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
+LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
+JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
 
 class CoordinatorCore:
@@ -40,6 +46,7 @@ class CoordinatorCore:
         self.body_of_arm = {a: tree.body_of(scenario.object.grasp_part(scenario.arms[a].grasp)) for a in self.all_arms}
         self.bodies = tree.bodies
         self.leave_max = scenario.modes.leave_utilization_max
+        self.leave_at_rest_s = scenario.modes.leave_at_rest_s
         self.estimator = make_estimator(state_source)
         self.state_source = state_source
         self.split = make_split(scenario)
@@ -54,6 +61,8 @@ class CoordinatorCore:
         self._base_P_of: dict[tuple[str, ...], np.ndarray] = {}  # P of each group before ramps
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
         self._last_accel: tuple[tuple[str, ...], np.ndarray] | None = None  # (group, a) commanded last
+        self._last_t = 0.0  # trajectory time of the last step computed
+        self._leave_flags_version, self._leave_flags_t = -1, 0.0
         self.last_estimate: tuple[int, np.ndarray, np.ndarray] | None = None  # (stamp, x, xd) of the last step
         self.clock = StepClock(scenario.dt)
         timing = scenario.coordinator
@@ -64,8 +73,29 @@ class CoordinatorCore:
         self.last_stamp: int | None = None  # the reference stamp of the last step formed
         self.step_stamps: dict[str, int] = {}  # each arm's stamp in the last step formed
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
+        # Input checks (docs/safety.md): each arm's contact stamps and values.
+        self.contact_stamps = {a: StampGuard(self.clock.dt_ns, scenario.input_checks) for a in self.all_arms}
+        self.contact_bounds = {a: ContactStateBounds(scenario, a) for a in self.all_arms}
+        self.rejected_contacts: dict[str, int] = {}  # implausible contact states, replaced by a prediction
+        self.input_rejections: list[tuple[str, str]] = []  # (topic, why), for the node to log and drain
+        # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
+        # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
+        self.measured = [
+            (i, s) for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
+            if s.mode == "measured"
+        ]
+        self.junction_sources = [JUNCTION_SOURCE + s.junction for _, s in self.measured]
+        self.junction_correction = np.zeros(sum(1 for s in scenario.controller.squeeze if s.junction is not None))
+        self._first_law_ns: int | None = None  # the first stamp a law was computed at
+        # The margin mode's addition, computed once here: a law made for a group mid-run (the leave
+        # check's) must not sample the whole path while the arms wait (their command would time out).
+        self.junction_margin = None
+        if any(s.junction is not None and s.mode == "margin" for s in scenario.controller.squeeze):
+            self.junction_margin = junction_margin(scenario)
         self.group = GroupMembership(scenario, self._leave_check)
         self._select()
+        # The load along the whole path (the object's, whichever arms carry it), once.
+        self._path_loads = self._law_for(tuple(self.all_arms)).path_loads(LEAVE_CHECK_PERIOD_S)
 
     # ------------------------------------------------------------------ the group's law
     @property
@@ -78,7 +108,7 @@ class CoordinatorCore:
 
     def _law_for(self, members: tuple[str, ...]) -> CoordinatorLaw:
         if members not in self._laws:
-            self._laws[members] = coordinator_from_scenario(self.scenario, list(members))
+            self._laws[members] = coordinator_from_scenario(self.scenario, list(members), self.junction_margin)
         return self._laws[members]
 
     def parts_without_arm(self, arms: list[str]) -> list[str]:
@@ -102,9 +132,10 @@ class CoordinatorCore:
         return self.group.leave_check(arm)
 
     def _leave_check(self, arm: str, rest: list[str]) -> tuple[bool, str]:
-        """The static load at the last estimated state is split over the rest with
-        their P, and each arm's capacity use sum_d |F_d| / alpha_d (a bound on its
-        joint torque use, 32) must stay under modes.leave_utilization_max."""
+        """The load of holding the object where it is, and of following the rest of the
+        path (M_o a_d + N_o, sampled every LEAVE_CHECK_PERIOD_S), is split over the rest
+        with their P; each arm's capacity use sum_d |F_d| / alpha_d (a bound on its joint
+        torque use, 32) must stay under modes.leave_utilization_max all along."""
         if not rest:
             return False, "no arm would be left to carry the object"
         orphans = self.parts_without_arm(rest)
@@ -120,26 +151,42 @@ class CoordinatorCore:
             return False, "no object state yet"
         law = self._law_for(tuple(rest))
         m: ObjectModel = law.model
+        P = self._base_P_of.get(tuple(rest), law.P)
         q, v = self._last_state
         m.update(q, np.zeros_like(v))
-        f = m.nonlinear_effects()  # the static load: gravity
-        P = self._base_P_of.get(tuple(rest), law.P)
-        F = weighted_pinv(m.grasp_map(), P) @ f + law.internal_force_command()[0]
-        worst, use = "", 0.0
-        for i, a in enumerate(rest):
-            u = float(np.sum(np.abs(F[6 * i : 6 * i + 6]) / np.maximum(self.alphas[a], 1e-9)))
-            if u > use:
-                worst, use = a, u
+        times, path, moving = self._path_loads
+        ahead = times >= self._last_t - 1e-9
+        # Columns: the static load where it is (gravity), then the rest of the path.
+        loads = np.column_stack([m.nonlinear_effects(), path[ahead].T])
+        F = weighted_pinv(m.grasp_map(), P) @ loads + law.internal_force_command()[0][:, None]
+        alpha = np.concatenate([np.maximum(self.alphas[a], 1e-9) for a in rest])
+        use_of = (np.abs(F) / alpha[:, None]).reshape(len(rest), 6, -1).sum(axis=1)  # arm x load
+        i, j = np.unravel_index(int(np.argmax(use_of)), use_of.shape)
+        who, use = rest[i], float(use_of[i, j])
+        what = "to hold the object" if j == 0 else f"at t = {times[ahead][j - 1]:.2f} s of the path"
         if use > self.leave_max:
             return False, (
-                f"without {arm}, {worst} would need {use:.0%} of its torque capacity to hold the object "
+                f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} "
                 f"(limit {self.leave_max:.0%})"
             )
-        return True, f"without {arm}, the most loaded arm ({worst}) would use {use:.0%} of its capacity"
+        # Out but still attached, the arm holds its pose until released: leave at rest.
+        t = self._last_t
+        until = t + self.scenario.modes.transition_s + self.leave_at_rest_s
+        if np.any(moving[(times >= t - LEAVE_CHECK_PERIOD_S) & (times <= until)]):
+            return False, (
+                f"the object moves on its path before t = {until:.2f} s (the ramp, modes.transition_s, "
+                "and modes.leave_at_rest_s to release): out of the group but still attached, "
+                f"{arm} would hold its pose against it"
+            )
+        return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
     # ------------------------------------------------------------------ inputs
     def on_mode(self, arm: str, mode: str) -> None:
         self.group.on_mode(arm, mode)
+
+    def request_cooperative(self, arm: str, cooperative: bool) -> tuple[bool, str]:
+        """`<arm>/set_cooperative`: (accepted, why), applied at the next stamp (docs/modes.md)."""
+        return self.group.request(arm, cooperative)
 
     def on_grasp_state(self, arm: str, grasped: bool) -> None:
         self.group.on_grasp_state(arm, grasped)
@@ -155,9 +202,8 @@ class CoordinatorCore:
         self.alphas[arm] = alpha
         if len(self.alphas) < len(self.all_arms):
             return False
-        self.group.update_leave_checks()
         members = self.group.members
-        if self.weights_mode == "config" or not members:
+        if self.weights_mode in ("config", "part_mass") or not members:
             return False
         form = "complement" if self.weights_mode == "capacity_complement" else "inverse"
         alphas = [np.maximum(self.alphas[a], 1e-6) for a in members]  # an exhausted direction: huge weight
@@ -184,11 +230,40 @@ class CoordinatorCore:
         self.sync.add(OBJECT_SOURCE, ns, (X, twist), needed=True)
         return self._maybe_compute()
 
+    def on_junction_wrench(self, junction: str, ns: int, wrench: np.ndarray) -> CoordinatorOutput | None:
+        """A junction's sensed wrench ([f; m] the parent applies to the child, junction frame), for a
+        squeeze in `measured` mode; it is part of the step of its stamp."""
+        source = JUNCTION_SOURCE + junction
+        if source not in self.junction_sources:
+            raise ValueError(f"no squeeze in measured mode at junction {junction!r}")
+        wrench = np.asarray(wrench, dtype=float)
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            raise ValueError("junction wrench: 6 finite values expected")
+        try:
+            self.sync.add(source, ns, wrench, needed=bool(self.group.needed()))
+        except ValueError as exc:
+            raise ValueError(f"{junction}: junction wrench {exc}") from None
+        return self._maybe_compute()
+
     def on_contact(self, arm: str, ns: int, X: pin.SE3, twist: np.ndarray) -> CoordinatorOutput | None:
         """An arm's contact state; returns psi and F_s once a step is complete (and due)."""
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
+        why = self.contact_stamps[arm].check(ns)
+        if why is not None:
+            raise ValueError(f"{arm}: contact state {why}")
         needed = self.group.needed()
+        bounds = self.contact_bounds[arm]
+        why = bounds.check(ns, X, twist)
+        if why is not None:
+            # Not used: the step is formed with this arm's state predicted from its
+            # last plausible one, so that the others' states of the step still count.
+            predicted = bounds.predicted(ns)
+            self.rejected_contacts[arm] = self.rejected_contacts.get(arm, 0) + 1
+            self.input_rejections.append((f"{arm}/contact_state", why))
+            if predicted is None:
+                return None
+            X, twist = predicted
         try:
             self.sync.add(arm, ns, (X, twist), needed=arm in needed)
         except ValueError as exc:
@@ -198,7 +273,7 @@ class CoordinatorCore:
     # ------------------------------------------------------------------ a step
     def _sources(self) -> list[str]:
         needed = self.group.needed()
-        return needed + list(self.estimator.sources) if needed else []
+        return needed + list(self.estimator.sources) + self.junction_sources if needed else []
 
     def _maybe_compute(self) -> CoordinatorOutput | None:
         out = None
@@ -216,7 +291,6 @@ class CoordinatorCore:
             return None  # multi-rate: not this step; the arms keep the newest command
         if self.group.apply_requests(ns):
             self._select()
-            self.group.update_leave_checks()
         members = self.group.members
         if not members or self.law is None:  # no group, or one that does not hold every part
             return None
@@ -233,12 +307,43 @@ class CoordinatorCore:
         # Trajectory time: from the start of the run, in the reference arm's stamps
         # (only differences of stamps are used: they may start anywhere).
         t = seconds(ns - self.sync.origin[ref])
+        self._last_t = t
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
+        self.correct_junctions(ns, step)
         distribute = self.split.distributor(members, self.law)
-        out = self.law.compute(t, q, v, P, distribute, load_scale=lam, pair_scales=scales)
+        out = self.law.compute(
+            t,
+            q,
+            v,
+            P,
+            distribute,
+            load_scale=lam,
+            pair_scales=scales,
+            junction_offsets=self.junction_correction if self.measured else None,
+            relieve_junctions=self.split.relieves_junctions,
+        )
         self._last_accel = (tuple(members), out.accel)
+        # The group's can_leave flags (advisory: a request is judged afresh), after the
+        # law so that its models are not disturbed: on a change, and every so often.
+        g = self.group
+        if g.version != self._leave_flags_version or t - self._leave_flags_t >= LEAVE_FLAGS_PERIOD_S:
+            g.update_leave_checks()
+            self._leave_flags_version, self._leave_flags_t = g.version, t
         return out
+
+    def correct_junctions(self, ns: int, step: dict) -> None:
+        """`measured` mode: c += gain dt (f_I - u . f_sensed). The wrench sensed at a stamp answers the
+        command of two steps before, so the first two steps of the law are not integrated."""
+        if self._first_law_ns is None:
+            self._first_law_ns = ns
+        if not self.measured or ns - self._first_law_ns < 2 * self.clock.dt_ns:
+            return
+        dt = self.clock.dt * self.period_steps
+        for (i, spec), source in zip(self.measured, self.junction_sources):
+            js = self.law.junction_squeezes[i]
+            sensed = float(js.axis @ step[source][1][:3])
+            self.junction_correction[i] += spec.gain * dt * (spec.force - sensed)
 
     def _compensate(self, q: np.ndarray, v: np.ndarray, t: float, members: list[str]):
         """The command computed now takes effect `predict_delay_steps` later and is held

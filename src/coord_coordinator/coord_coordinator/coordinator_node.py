@@ -17,6 +17,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
+from std_srvs.srv import SetBool
 
 from coord_common.hardware import JointMap
 from coord_common.object_model import state_to_world
@@ -34,10 +35,12 @@ from coord_ros.params import (
     one_of,
     positive,
 )
+from coord_ros.peers import TopicSpeakers
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
+    JUNCTION_PREDICTION,
     OBJECT_ESTIMATE,
     STATE_QOS,
     STATE_SUB_QOS,
@@ -46,6 +49,8 @@ from coord_ros.ros_io import (
     control_sub_qos,
     decode_contact_state,
     group_to_msg,
+    junction_prediction_names,
+    junction_wrench_topic,
     msg_to_pose,
     msg_to_vec6,
     object_estimate_names,
@@ -110,23 +115,37 @@ class CoordinatorNode(Node):
         for a in self.names:
             self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
             self._contact_decoder[a] = JointStateDecoder()
-            self.create_subscription(
+        # Who may speak (docs/safety.md): each arm's own module, one gripper per arm.
+        self._speakers: dict[str, TopicSpeakers] = {}
+        for a in self.names:
+            sub = self.create_subscription(
                 JointState,
                 topic(a, "contact_state"),
                 lambda m, a=a: self._on_contact(a, m),
                 control_sub_qos(p.timing),  # realtime: the newest only
                 raw=True,
             )
+            self._speakers[topic(a, "contact_state")] = TopicSpeakers(self, sub)
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
-            self.create_subscription(
+            module = f"arm_module_{a}"
+            sub = self.create_subscription(
                 WrenchStamped, topic(a, "capacity"), lambda m, a=a: self._on_capacity(a, m), CONTROL_QOS
             )
-            self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_SUB_QOS)
-            self.create_subscription(Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS)
+            self._speakers[topic(a, "capacity")] = TopicSpeakers(self, sub, owner=module, strict=True)
+            sub = self.create_subscription(String, topic(a, "mode"), lambda m, a=a: self._on_mode(a, m), STATE_SUB_QOS)
+            self._speakers[topic(a, "mode")] = TopicSpeakers(self, sub, owner=module, strict=True)
+            sub = self.create_subscription(
+                Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS
+            )
+            self._speakers[topic(a, "grasp_state")] = TopicSpeakers(self, sub, strict=True)
         self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
         self._dropped = 0  # contact states the step grouping left behind, logged so far
+        for a in self.names:  # membership is decided here, where the group is (docs/modes.md)
+            self.create_service(
+                SetBool, topic(a, "set_cooperative"), lambda req, resp, a=a: self._on_set_cooperative(a, req, resp)
+            )
         if self.core.split.arm_states is not None:
             self._joint_maps = {}
             for a in self.names:
@@ -138,6 +157,11 @@ class CoordinatorNode(Node):
                 )
         if source == "object_odom":
             self.create_subscription(Odometry, "object/odom", self._on_object, CONTROL_QOS)
+        # A squeeze at a junction in measured mode (memo 3.3, solution 1): the junction's sensor, every step.
+        for j in sorted({s.junction for s in scn.controller.squeeze if s.junction and s.mode == "measured"}):
+            self.create_subscription(
+                WrenchStamped, junction_wrench_topic(j), lambda m, j=j: self._on_junction(j, m), CONTROL_QOS
+            )
         self.err_pub = self.create_publisher(TwistStamped, "coordinator/error", CONTROL_QOS)
         # F_Ic of the step, 6 per scenario arm (zero outside the group), named <arm>/f_x ... <arm>/m_z.
         self.fi_pub = self.create_publisher(JointState, "coordinator/internal_force", CONTROL_QOS)
@@ -155,14 +179,45 @@ class CoordinatorNode(Node):
             self.estimate_pub = self.create_publisher(JointState, OBJECT_ESTIMATE, CONTROL_QOS)
             self._estimate = JointStateEncoder(WORLD_FRAME, names, len(names), len(names))
             self._rec_estimate = rec.channel(OBJECT_ESTIMATE, JointState, CONTROL_QOS)
+        self.prediction_pub = None  # an object with junctions: their predicted wrenches under F_s
+        junctions = scn.object.tree.junction_names
+        if junctions:
+            squeezed = [s.junction for s in scn.controller.squeeze if s.junction is not None]
+            names = junction_prediction_names(junctions, squeezed)
+            self.prediction_pub = self.create_publisher(JointState, JUNCTION_PREDICTION, CONTROL_QOS)
+            self._prediction = JointStateEncoder(WORLD_FRAME, names, len(names))
+            self._rec_prediction = rec.channel(JUNCTION_PREDICTION, JointState, CONTROL_QOS)
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
+    def _spoken_by_owner(self, name: str, consequence: str = "") -> bool:
+        speakers = self._speakers[name]
+        if speakers.trusted():
+            return True
+        self.rejections.reject(name, speakers.why_not(), consequence)
+        return False
+    def _on_junction(self, junction: str, msg: WrenchStamped) -> None:
+        try:
+            if msg.header.frame_id != junction:
+                raise ValueError(f"in frame {msg.header.frame_id!r}, expected the junction frame {junction!r}")
+            wrench = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
+            out = self.core.on_junction_wrench(junction, stamp_ns(msg.header.stamp), wrench)
+        except ValueError as exc:
+            self.rejections.reject(junction_wrench_topic(junction), exc)
+            return
+        self._publish(out)
+
     def _on_contact(self, arm: str, data: bytes) -> None:
+        if not self._spoken_by_owner(topic(arm, "contact_state")):
+            return
         try:
             out = self.core.on_contact(arm, *decode_contact_state(self._contact_decoder[arm], data))
         except ValueError as exc:
             self.rejections.reject(f"{arm}/contact_state", exc)
             return
+        finally:
+            for what, why in self.core.input_rejections:
+                self.rejections.reject(what, why, "the step used its state predicted from the last plausible one")
+            self.core.input_rejections.clear()
         dropped = self.core.sync.dropped
         if sum(dropped.values()) > self._dropped:
             self._log_dropped(dropped)
@@ -180,6 +235,8 @@ class CoordinatorNode(Node):
                 + " so far"
             )
     def _on_capacity(self, arm: str, msg: WrenchStamped) -> None:
+        if not self._spoken_by_owner(topic(arm, "capacity")):
+            return
         try:
             changed = self.core.on_capacity(arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
             self._publish_group()
@@ -189,14 +246,25 @@ class CoordinatorNode(Node):
             self.rejections.reject(f"{arm}/capacity", exc)
 
     def _on_mode(self, arm: str, msg: String) -> None:
+        if not self._spoken_by_owner(topic(arm, "mode"), "the group stays as it was"):
+            return
         try:
             self.core.on_mode(arm, msg.data)
         except ValueError as exc:
             self.rejections.reject(f"{arm}/mode", exc)
         self._publish_group()
 
+    def _on_set_cooperative(self, arm: str, req, resp):
+        resp.success, resp.message = self.core.request_cooperative(arm, bool(req.data))
+        if resp.success:  # rclpy: one severity per logging call site
+            self.get_logger().info(resp.message)
+        else:
+            self.get_logger().warning(resp.message)
+        return resp
+
     def _on_grasp(self, arm: str, msg: Bool) -> None:
-        self.core.on_grasp_state(arm, msg.data)
+        if self._spoken_by_owner(topic(arm, "grasp_state"), "the group stays as it was"):
+            self.core.on_grasp_state(arm, msg.data)
 
     def _publish_group(self) -> None:
         group = self.core.group
@@ -271,12 +339,18 @@ class CoordinatorNode(Node):
             position, velocity = state_to_world(*self.core.last_estimate[1:])
             estimate = self._estimate.encode(ns, position, velocity)
             rec.record_raw(self._rec_estimate, estimate, ns)
+        prediction = None
+        if self.prediction_pub is not None:
+            values = np.concatenate([out.junction_wrenches.ravel(), out.junction_squeeze])
+            prediction = self._prediction.encode(ns, values)
+            rec.record_raw(self._rec_prediction, prediction, ns)
         if live:
             self.fi_pub.publish(fi_data)
             self.err_pub.publish(self._err)
             if estimate is not None:
                 self.estimate_pub.publish(estimate)
-
+            if prediction is not None:
+                self.prediction_pub.publish(prediction)
 
     def destroy_node(self):
         self.rec.close()

@@ -8,6 +8,12 @@ message; this reads them back in stamp order and feeds the shared evaluator
 which, and evaluates what is there.
 
     python -m coord_eval.evaluate OUT_DIR        # the scenario from OUT_DIR/params.yaml
+
+It ends with a one-line verdict (coord_eval.verdict) on stdout, and exits 0 when
+the run passed, 1 when a bound of the scenario's `verdict` section was exceeded,
+2 on a malformed params file or scenario, 3 when the run itself failed (a node
+died, `--failure` given, the run ended early, the recording is cut) or no report
+could be written.
 """
 
 from __future__ import annotations
@@ -26,10 +32,18 @@ from coord_common.modes import OUT
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
 from coord_eval.stamp_map import StampMap, driver_clock_is_sim
+from coord_eval.verdict import EXIT_RUN_FAILED, EXIT_USAGE, exit_code, verdict_line
 from coord_ros.bag import bag_topics, merge_recordings, read_bag
 from coord_ros.cdr import JointStateDecoder
 from coord_ros.config_files import load_resolved_scenario
-from coord_ros.ros_io import decode_command, msg_to_group, msg_to_pose, msg_to_vec6
+from coord_ros.ros_io import (
+    JUNCTION_PREDICTION,
+    decode_command,
+    junction_wrench_topic,
+    msg_to_group,
+    msg_to_pose,
+    msg_to_vec6,
+)
 
 RECORDING = "recording"
 BAG = "bag"
@@ -54,7 +68,7 @@ def _sim_stats(out_dir: str, evaluator: Evaluator) -> dict:
         "steps": n,
         "missed_steps": None,
         "rejected_commands": None,
-        "saturated_steps": 0,
+        "saturated_steps": None,
         "torque_limit_margin_min": None,
         "wall_time_s": 0.0,
         "cycle_median_us": float("nan"),
@@ -72,9 +86,19 @@ def _timing_of(out_dir: str) -> str:
         return "lockstep"
 
 
-def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph", timing: str | None = None) -> dict:
+def evaluate_run(
+    out_dir: str,
+    scenario: Scenario,
+    runner: str = "graph",
+    failures: list[str] | None = None,
+    timing: str | None = None,
+) -> dict:
     """Merge out_dir/recording into out_dir/bag and write the report beside it. In
-    realtime a wrench is compared with the newest command in force (no exact lag)."""
+    realtime a wrench is compared with the newest command in force (no exact lag).
+    `failures`: what the launcher saw go wrong (a node that died), for the verdict."""
+    stale = os.path.join(out_dir, "report.json")
+    if os.path.exists(stale):  # never leave an earlier run's report beside this run's outputs
+        os.remove(stale)
     merged = merge_recordings(os.path.join(out_dir, RECORDING), os.path.join(out_dir, BAG), overwrite=True)
     ev = Evaluator(scenario, newest_command=(timing or _timing_of(out_dir)) == "realtime")
     names = scenario.arm_names
@@ -88,20 +112,33 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph", timing
         "/object/joint_states_truth": "joints",
         "/coordinator/object_estimate": "estimate",
     }
+    junctions = scenario.object.tree.junction_names
+    for j in junctions:
+        wanted["/" + junction_wrench_topic(j)] = ("junction", j)
+    if junctions:
+        wanted["/" + JUNCTION_PREDICTION] = "prediction"
     for a in names:
         wanted[f"/{a}/grasp_wrench_truth"] = ("wrench", a)
         wanted[f"/{a}/command"] = ("command", a)
         wanted[f"/{a}/grasp_state"] = ("grasp", a)
         wanted[f"/{a}/mode"] = ("mode", a)
         wanted[f"/{a}/joint_states"] = ("effort", a)
-    as_bytes = ("command", "effort", "joints", "estimate")  # JointStates: decoded here, not by rclpy
+    as_bytes = ("command", "effort", "joints", "estimate", "prediction")  # JointStates: decoded here, not by rclpy
     raw = {t for t, w in wanted.items() if (w[0] if isinstance(w, tuple) else w) in as_bytes}
-    object_decoders = {"joints": JointStateDecoder(), "estimate": JointStateDecoder()}
+    object_decoders = {k: JointStateDecoder() for k in ("joints", "estimate", "prediction")}
+    sensed: dict[int, dict[str, np.ndarray]] = {}  # each stamp's junction wrenches, until all have come
+    m = len(junctions)
     switches, events, modes = [], [], {}
     last_stamp = None
+    present = bag_topics(merged.bag_dir)
+    # A bag recorded before the junction sensors existed: evaluate it without them.
+    ev.expect_junctions = bool(junctions) and all(
+        any(t.endswith("/" + junction_wrench_topic(j)) for t in present) for j in junctions
+    )
     # Behind a driver's own clock the nodes' stamps are the driver's: back to k·dt.
     smap = None if driver_clock_is_sim(scenario) else _stamp_map(merged.bag_dir, names)
-    driver_time = {"fi", "group", "estimate", "command", "mode"}  # what the arm modules and the coordinator write
+    # What the arm modules and the coordinator write:
+    driver_time = {"fi", "group", "estimate", "command", "mode", "prediction"}
     for topic, _, stamp, msg in _messages(merged.bag_dir, wanted, raw, smap, driver_time):
         if last_stamp is not None and stamp != last_stamp:
             ev.drain()  # every message of the previous stamp is in
@@ -139,14 +176,24 @@ def evaluate_run(out_dir: str, scenario: Scenario, runner: str = "graph", timing
         elif kind == "estimate":
             _, _, _, x, xd, _ = object_decoders[kind].decode(msg)
             ev.add_object_estimate(stamp, x, xd)
+        elif kind == "junction":
+            sensed.setdefault(stamp, {})[arm] = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
+            if len(sensed[stamp]) == m:
+                ev.add_junction_wrenches(stamp, np.array([sensed.pop(stamp)[j] for j in junctions]))
+        elif kind == "prediction":
+            _, _, _, values, _, _ = object_decoders[kind].decode(msg)
+            values = np.asarray(values, dtype=float)
+            ev.add_junction_prediction(stamp, values[: 6 * m].reshape(m, 6), values[6 * m :])
     ev.drain()
-    report = build_report(scenario, ev, runner, _sim_stats(out_dir, ev), switches, events)
-    report["recording"] = {
+    recording = {
         "bag": os.path.relpath(merged.bag_dir, out_dir),
         "messages": merged.message_count,
         "complete": not merged.incomplete,
         "cut": [r.describe() for r in merged.incomplete],
     }
+    report = build_report(
+        scenario, ev, runner, _sim_stats(out_dir, ev), switches, events, recording, failures=failures or ()
+    )
     write_outputs(out_dir, ev.log, report, scenario)
     return report
 
@@ -213,25 +260,34 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out_dir")
     ap.add_argument("--runner", default="graph", help="the runner's label in the report")
+    ap.add_argument(
+        "--failure",
+        action="append",
+        default=[],
+        metavar="TEXT",
+        help="what went wrong outside the report (e.g. a node that died): fails the verdict, exit 3",
+    )
     args = ap.parse_args(argv)
     try:
         scenario = scenario_of(args.out_dir)
     except (OSError, KeyError, yaml.YAMLError) as exc:
         print(f"error: {args.out_dir}: no readable params.yaml of a run ({exc})", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except ConfigError as exc:
         print(f"error: {exc.one_line()}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     try:
-        report = evaluate_run(args.out_dir, scenario, args.runner)
-    except FileNotFoundError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+        report = evaluate_run(args.out_dir, scenario, args.runner, args.failure)
+    except (FileNotFoundError, RuntimeError) as exc:  # no recording, or nothing evaluated in it
+        why = "; ".join(args.failure + [str(exc)])
+        print(f"FAILED {scenario.name}: no report: {why}")
+        return EXIT_RUN_FAILED
     rec = report["recording"]
     state = "complete" if rec["complete"] else "CUT: " + "; ".join(rec["cut"])
     bag = os.path.join(args.out_dir, rec["bag"])
     print(f"[evaluate] {rec['messages']} messages in {bag} ({state})", file=sys.stderr)
-    return 0
+    print(verdict_line(report))
+    return exit_code(report["verdict"])
 
 
 if __name__ == "__main__":

@@ -6,7 +6,9 @@ joint_state_broadcaster and a forward_command_controller on the effort interface
 do. With `driver_profile` (or `arms.<a>.hardware`) and `sim.clock` it behaves like
 a real driver: prefixed names and gripper joints, gravity compensated on the robot
 side, its own clock and cycle (emulation.py, docs/hardware.md). Evaluation-only
-truth topics and the /<arm>/grasp service are extra. Parameters: docs/interfaces.md.
+truth topics and the /<arm>/grasp service are extra, and so is a force/torque
+sensor at each junction between the object's parts (object/<joint>/wrench, as a
+real sensor's driver would publish it). Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
+from coord_common.input_checks import torque_plausible
 from coord_common.stamps import StepClock
 from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
 from coord_ros.params import (
@@ -41,7 +44,7 @@ from coord_ros.params import (
     positive,
     settle,
 )
-from coord_ros.peers import PeerGate, steady_clock
+from coord_ros.peers import PeerGate, TopicSpeakers, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
@@ -50,6 +53,7 @@ from coord_ros.ros_io import (
     OBJECT_JOINTS_TRUTH,
     WORLD_FRAME,
     control_sub_qos,
+    junction_wrench_topic,
     odom_fill,
     set_stamp,
     topic,
@@ -160,6 +164,8 @@ class SimBridgeNode(Node):
         self.emu = {a: ArmEmulation(scn, a, self.joint_names[a], self.clock_base_ns) for a in self.names}
         self._held = {a: None for a in self.names}  # realtime: the torque held between an arm's driver cycles
         self.steps_per_tick = math.gcd(*(e.every for e in self.emu.values()))
+        self._torque_limits = {a: self.cell.arms[a]["limits"] for a in self.names}
+        self._command_speakers: dict[str, TopicSpeakers] = {}
         for a in self.names:
             self.js_pub[a] = self.create_publisher(JointState, topic(a, "joint_states"), CONTROL_QOS)
             self.cmd_sub[a] = self.create_subscription(
@@ -169,6 +175,7 @@ class SimBridgeNode(Node):
                 control_sub_qos(self.timing),  # realtime: the newest, as a driver's realtime buffer
                 raw=True,  # CDR bytes (coord_ros.cdr): no rclpy message objects per step
             )
+            self._command_speakers[a] = TopicSpeakers(self, self.cmd_sub[a])  # one controller per arm
             self.wrench_pub[a] = self.create_publisher(WrenchStamped, topic(a, "grasp_wrench_truth"), CONTROL_QOS)
             self.create_service(SetBool, topic(a, "grasp"), lambda req, resp, a=a: self._on_grasp(a, req, resp))
             self.grasp_pub[a] = self.create_publisher(Bool, topic(a, "grasp_state"), LATCHED_QOS)
@@ -183,6 +190,18 @@ class SimBridgeNode(Node):
             self.joints_pub = self.create_publisher(JointState, OBJECT_JOINTS_TRUTH, CONTROL_QOS)
             nj = len(self.object_joint_names)
             self._joints_enc = JointStateEncoder("", self.object_joint_names, nj, nj)
+        # Each junction's force/torque sensor: recorded every step; published every step for the coordinator
+        # when a squeeze in measured mode uses it, else with the live truth.
+        self.junction_names = list(scn.object.tree.junction_names)
+        self.sensed_junctions = {s.junction for s in scn.controller.squeeze if s.junction and s.mode == "measured"}
+        self.junction_pub = {
+            j: self.create_publisher(WrenchStamped, junction_wrench_topic(j), CONTROL_QOS) for j in self.junction_names
+        }
+        self._junction_msg = {}
+        for j in self.junction_names:
+            msg = WrenchStamped()
+            msg.header.frame_id = j
+            self._junction_msg[j] = msg
         self.clock_pub = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         # The recording: every published step, and the truth the evaluation needs, in-process.
         self.rec = rec = NodeRecording(self, p.record_dir)
@@ -193,6 +212,9 @@ class SimBridgeNode(Node):
         self._rec_clock = rec.channel("/clock", Clock, CONTROL_QOS)
         if self.joints_pub is not None:
             self._rec_joints = rec.channel(OBJECT_JOINTS_TRUTH, JointState, CONTROL_QOS)
+        self._rec_junction = {
+            j: rec.channel(junction_wrench_topic(j), WrenchStamped, CONTROL_QOS) for j in self.junction_names
+        }
         for a in self.names:
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
         self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
@@ -262,6 +284,7 @@ class SimBridgeNode(Node):
 
     # ------------------------------------------------------------------ io
     def _on_command(self, arm: str, data: bytes) -> None:
+        """An arm module's effort command: checked as a driver would, then kept."""
         try:
             tau = decode_float64_array(data)
         except CdrError as exc:
@@ -274,8 +297,10 @@ class SimBridgeNode(Node):
             problem = f"{len(tau)} values for {n} joints"
         elif not np.all(np.isfinite(tau)):
             problem = "non-finite values"
-        else:
-            problem = None
+        else:  # as a driver's limits: far beyond them is a fault, not a command to clip
+            problem = torque_plausible(tau, self._torque_limits[arm], self.scenario.input_checks.torque_reject_factor)
+        if problem is None and not self._command_speakers[arm].trusted():
+            problem = self._command_speakers[arm].why_not()
         if problem:
             self.rejections.reject(
                 topic(arm, self.scenario.arms[arm].hardware.command_topic),
@@ -325,6 +350,15 @@ class SimBridgeNode(Node):
             self.published[a] = self.k
             self.js_pub[a].publish(data)
             rec.record_raw(self._rec_js[a], data, ns)  # log time: the simulator's k·dt (the evaluation maps stamps)
+        W = None
+        if self.sensed_junctions:  # on the control path: the coordinator's measured mode waits for them
+            W = self.cell.junction_wrenches()
+            for r, j in enumerate(self.junction_names):
+                if j in self.sensed_junctions:
+                    msg = self._junction_msg[j]
+                    set_stamp(msg.header.stamp, self.clock_base_ns + ns)  # the drivers' time base, as a sensor's
+                    vec6_to_msg(W[r], msg.wrench.force, msg.wrench.torque)
+                    self.junction_pub[j].publish(msg)
         self._t_pub = time.monotonic()
         base = self.clock_base_ns + ns  # /clock: the drivers' time base
         self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(base, 1_000_000_000)
@@ -332,6 +366,15 @@ class SimBridgeNode(Node):
         live = self.publish_truth and self.k % self._truth_every == 0
         if not (rec or live):
             return
+        if self.junction_names:
+            W = self.cell.junction_wrenches() if W is None else W
+            for r, j in enumerate(self.junction_names):
+                msg = self._junction_msg[j]
+                set_stamp(msg.header.stamp, ns)
+                vec6_to_msg(W[r], msg.wrench.force, msg.wrench.torque)
+                rec.record(self._rec_junction[j], msg)
+                if live and j not in self.sensed_junctions:
+                    self.junction_pub[j].publish(msg)
         rec.record(self._rec_clock, self._clock_msg, ns)
         X, tw = self.cell.object_state()
         odom_fill(self._odom, ns, "object", X, tw)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from coord_common.config.arms import ARMS, ArmSpec
+from coord_common.config.checks import INPUT_CHECKS, InputChecksSpec
 from coord_common.config.control import (
     CONTROLLER,
     COORDINATOR,
@@ -25,6 +26,7 @@ from coord_common.config.overrides import apply_overrides
 from coord_common.config.readers import Context, Number, String, Vector
 from coord_common.config.robots import DEFAULT_REGISTRY, RegistryFile, default_registry
 from coord_common.config.schema import Computed, Key, Section
+from coord_common.config.verdict import VERDICT, VerdictSpec
 from coord_common.config.waypoints import TRAJECTORY, WaypointSpec
 from coord_common.config.yaml_io import read_mapping_file
 
@@ -53,6 +55,8 @@ class Scenario:
     schedule: tuple[EventSpec, ...] = ()
     raw: dict = field(repr=False, default_factory=dict)
     coordinator: CoordinatorSpec = field(default_factory=CoordinatorSpec)
+    input_checks: InputChecksSpec = field(default_factory=InputChecksSpec)
+    verdict: VerdictSpec = field(default_factory=VerdictSpec)
 
     @property
     def arm_names(self) -> list[str]:
@@ -109,8 +113,10 @@ ROOT = Section(
         "sim": Key(SIM, {}, "the simulator"),
         "distribution": Key(DISTRIBUTION, {}, "the load distribution"),
         "modes": Key(MODES, {}, "mode switching (45)–(46), docs/modes.md"),
+        "input_checks": Key(INPUT_CHECKS, {}, "bounds on the stamps and values of every input (docs/safety.md)"),
         "environment": Key(ENVIRONMENT, {}, "static things in the cell"),
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
+        "verdict": Key(VERDICT, {}, "when the run counts as failed: bounds on the report's figures (report `verdict`)"),
     },
     root=True,
     checks=(every_part_grasped,),
@@ -144,6 +150,8 @@ def parse_scenario(
         tuple(sorted(v["schedule"], key=lambda ev: ev.time)),
         raw,
         v["coordinator"],
+        v["input_checks"],
+        v["verdict"],
     )
 
 
