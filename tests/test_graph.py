@@ -164,7 +164,7 @@ def test_bridge_exposes_the_documented_interface(bridge):
     expected = {
         "/clock": "rosgraph_msgs/msg/Clock",
         "/object/odom_truth": "nav_msgs/msg/Odometry",
-        "/sim/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     }
     for a in ("left", "right"):
         expected[f"/{a}/joint_states"] = "sensor_msgs/msg/JointState"

@@ -18,9 +18,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
+from coord_arm_module.health import arm_module_health
 from coord_common.cell import initial_joint_positions
 from coord_common.modes import HOLD
 from coord_ros.cdr import CdrError, JointStateDecoder, encode_float64_array
+from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
     RECORD_DIR,
@@ -72,6 +74,7 @@ PARAMETERS = NodeParameters(
         Param("command_timeout_s", "double", 0.2, "lockstep: wall time to wait for the coordinator's output", positive),
         settle(0.2),
         RECORD_DIR,
+        DIAGNOSTIC_PERIOD,
     ),
     example="--ros-args -r __node:=arm_module_left -p scenario_file:=two_arm_transport -p arm:=left",
 )
@@ -123,6 +126,13 @@ class ArmModuleNode(Node):
         self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
         self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_SUB_QOS)
         self.create_timer(0.01, self._poll)
+        self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, from the core's counters
+            self,
+            lambda: arm_module_health(self.core, self.rejections.by_topic, self.cmd_pub is not None, self._states),
+            a,
+            lambda: self.core.last_state_ns,
+            rec,
+        )
 
     # ------------------------------------------------------------------ start and timeouts
     def _poll(self) -> None:

@@ -94,12 +94,15 @@ def run_in_process(
     extra: dict | None = None,
     inspect: Callable[[dict], None] | None = None,
     record: bool = True,
+    probes: Callable[[object], list] | None = None,
 ) -> dict | None:
     """Run the whole graph in this process and return its report (evaluated from the
     nodes' recordings, as after a multi-process run; None without `record`).
     `extra` maps a node name (sim_bridge, coordinator, arm_module_<arm>, ...) to
     more parameters; `inspect`, if given, is called with the nodes by name once the
-    run is over (before they are destroyed), for tests that look inside."""
+    run is over (before they are destroyed), for tests that look inside.
+    `probes(context)`, if given, returns more nodes (a test's) to spin with the graph,
+    created before it."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -122,8 +125,11 @@ def run_in_process(
     context = rclpy.Context()
     rclpy.init(context=context)
     nodes: dict = {}
+    extra_nodes: list = []
     try:
         kw = {"context": context}
+        if probes is not None:
+            extra_nodes = list(probes(context))
         nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
         for key in params:
             name = key.rsplit("/", 1)[-1]
@@ -133,7 +139,7 @@ def run_in_process(
             nodes["sequencer"] = SequencerNode(parameter_overrides=overrides_of("sequencer"), **kw)
         bridge = nodes["sim_bridge"] = SimBridgeNode(parameter_overrides=overrides_of("sim_bridge"), **kw)
         executor = make_executor(context)
-        for n in nodes.values():
+        for n in [*extra_nodes, *nodes.values()]:
             executor.add_node(n)
         executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
         if not bridge.done:
@@ -144,7 +150,7 @@ def run_in_process(
         if inspect is not None:
             inspect(nodes)
     finally:
-        for n in nodes.values():
+        for n in [*nodes.values(), *extra_nodes]:
             n.destroy_node()  # closes each node's recording
         rclpy.shutdown(context=context)
     if not record:

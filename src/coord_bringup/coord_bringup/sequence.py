@@ -11,6 +11,7 @@ import pinocchio as pin
 
 from coord_common.cell import target_pose
 from coord_common.config import EventSpec, Scenario
+from coord_common.health import Health
 
 
 @dataclass
@@ -68,3 +69,29 @@ class Sequence:
     def finished(self) -> bool:
         """Every event sent and answered."""
         return len(self.outcomes) == len(self.events) and all(o.success is not None for o in self.outcomes)
+
+
+def sequencer_health(seq: Sequence, clock_seen: bool) -> Health:
+    """The sequencer's /diagnostics status: OK while the schedule plays as the scenario
+    expects; WARN once an outcome was not the scenario's `expect` (a refusal where a
+    success was expected, or the reverse, or a call that could not be made). It has no
+    ERROR state: a failed event is the scenario's to judge (sequencer/events)."""
+    answered = [o for o in seq.outcomes if o.success is not None]
+    unexpected = [o for o in answered if not o.as_expected]
+    if seq.finished:
+        state = "schedule done"
+    elif clock_seen:
+        state = "playing the schedule"
+    else:
+        state = "waiting for /clock"
+    h = Health("schedule", f"{state}: {len(answered)} of {len(seq.events)} events answered")
+    h.add("events", len(seq.events))
+    h.add("sent", len(seq.outcomes))
+    h.add("answered", len(answered))
+    h.add("in_flight", len(seq.outcomes) - len(answered))
+    h.add("unexpected", len(unexpected))
+    if unexpected:
+        o = unexpected[-1]
+        h.add("last_unexpected", f"t = {o.time:.3f} s {o.arm} {o.action} {o.value}: {o.message}")
+        h.warn(f"{len(unexpected)} events not as the scenario expects (last: {o.arm} {o.action} at {o.time:.3f} s)")
+    return h

@@ -15,8 +15,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
-from coord_bringup.sequence import Outcome, Sequence
+from coord_bringup.sequence import Outcome, Sequence, sequencer_health
 from coord_common.stamps import seconds
+from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import OVERRIDES, RECORD_DIR, SCENARIO_FILE, NodeParameters, declare_parameters
 from coord_ros.recording import NodeRecording
 from coord_ros.ros_io import (
@@ -35,7 +36,7 @@ PARAMETERS = NodeParameters(
     executable="sequencer",
     summary="Plays a scenario's schedule: at each event's sim time (/clock) a tool target, a grasp or a "
     "mode switch; each outcome on /sequencer/events.",
-    params=(SCENARIO_FILE, OVERRIDES, RECORD_DIR),
+    params=(SCENARIO_FILE, OVERRIDES, RECORD_DIR, DIAGNOSTIC_PERIOD),
     example="--ros-args -p scenario_file:=handover",
 )
 
@@ -57,10 +58,14 @@ class SequencerNode(Node):
         self._rec_events = rec.channel("sequencer/events", DiagnosticArray, STATE_LOG_QOS)
         self._rec_target = {a: rec.channel(topic(a, "tool_target"), PoseStamped, CONTROL_QOS) for a in arms}
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
+        self._clock_ns: int | None = None
+        self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz
+            self, lambda: sequencer_health(self.seq, self._clock_ns is not None), scn.name, lambda: self._clock_ns, rec
+        )
         self.get_logger().info(f"{scn.name}: {len(self.seq.events)} scheduled events")
 
     def _on_clock(self, msg: Clock) -> None:
-        ns = stamp_ns(msg.clock)
+        ns = self._clock_ns = stamp_ns(msg.clock)
         t = seconds(ns)
         for ev in self.seq.due(t):
             out = self.seq.record(t, ev)

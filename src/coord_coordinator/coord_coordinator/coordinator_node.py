@@ -23,7 +23,9 @@ from coord_common.arm_model import order_joint_state
 from coord_common.object_model import state_to_world
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
+from coord_coordinator.health import coordinator_health, group_levels
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder
+from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
     RECORD_DIR,
@@ -80,6 +82,7 @@ PARAMETERS = NodeParameters(
             "period of the decimated diagnostics (coordinator/error)",
             positive,
         ),
+        DIAGNOSTIC_PERIOD,
     ),
     example="--ros-args -p scenario_file:=two_arm_transport",
 )
@@ -148,6 +151,13 @@ class CoordinatorNode(Node):
             self.estimate_pub = self.create_publisher(JointState, OBJECT_ESTIMATE, CONTROL_QOS)
             self._estimate = JointStateEncoder(WORLD_FRAME, names, len(names), len(names))
             self._rec_estimate = rec.channel(OBJECT_ESTIMATE, JointState, CONTROL_QOS)
+        self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, from the core's counters
+            self,
+            lambda: coordinator_health(self.core, self.rejections.by_topic, self._computed),
+            scn.name,
+            lambda: self.core.last_stamp,
+            rec,
+        )
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
     def _on_contact(self, arm: str, data: bytes) -> None:
@@ -192,7 +202,7 @@ class CoordinatorNode(Node):
         self._group_version = group.version
         msg = DiagnosticArray()
         status = group.group_status()
-        group_to_msg(msg, group.stamp, status)
+        group_to_msg(msg, group.stamp, status, group_levels(self.core, status))
         self.group_pub.publish(msg)
         self.rec.record(self._rec_group, msg, group.stamp)
         text = ", ".join(f"{a} {st['status']}" for a, st in status.items())

@@ -23,6 +23,7 @@ Mode switching (docs/modes.md):
   <arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local depth 1
   coordinator/group                 diagnostic_msgs/DiagnosticArray  coordinator, transient local depth 1
   sequencer/events                  diagnostic_msgs/DiagnosticArray  sequencer, transient local depth 100
+  /diagnostics                      diagnostic_msgs/DiagnosticArray  every node, 1 Hz (coord_ros.diagnostics)
 """
 
 from __future__ import annotations
@@ -124,15 +125,18 @@ def odom_fill(msg, ns: int, child: str, X: pin.SE3, twist: np.ndarray) -> None:
     vec6_to_msg(twist, msg.twist.twist.linear, msg.twist.twist.angular)
 
 
-def group_to_msg(msg, ns: int, status: dict[str, dict]) -> None:
+def group_to_msg(msg, ns: int, status: dict[str, dict], levels: dict[str, int] | None = None) -> None:
     """/coordinator/group as diagnostic_msgs/DiagnosticArray: the stamp is the first
     step the membership applies to; one status per arm, `message` its status
-    (out | joining | cooperative | leaving), values can_leave, share_scale, note."""
+    (out | joining | cooperative | leaving), values can_leave, share_scale, note;
+    `level` per arm from `levels` (OK when not given; coord_coordinator.health)."""
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
     set_stamp(msg.header.stamp, ns)
+    levels = levels or {}
     msg.status = [
         DiagnosticStatus(
+            level=bytes([levels.get(a, 0)]),
             name=a,
             message=st["status"],
             values=[

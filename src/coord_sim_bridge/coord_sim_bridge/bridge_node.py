@@ -14,7 +14,6 @@ import sys
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -27,6 +26,7 @@ from std_srvs.srv import SetBool
 from coord_common.cell import initial_joint_positions
 from coord_common.stamps import StepClock
 from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
+from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
     RECORD_DIR,
@@ -52,6 +52,7 @@ from coord_ros.ros_io import (
     vec6_to_msg,
 )
 from coord_sim_bridge.driver import DriverStandIn
+from coord_sim_bridge.health import bridge_health
 from coord_sim_bridge.sim import PyBulletCell
 
 PARAMETERS = NodeParameters(
@@ -105,6 +106,7 @@ PARAMETERS = NodeParameters(
             "PyBullet GUI instead of DIRECT",
             default_doc="scenario `sim.gui`",
         ),
+        DIAGNOSTIC_PERIOD,
     ),
     example="--ros-args -p scenario_file:=two_arm_transport -p timing:=lockstep",
 )
@@ -184,7 +186,6 @@ class SimBridgeNode(Node):
             self._rec_joints = rec.channel(OBJECT_JOINTS_TRUTH, JointState, CONTROL_QOS)
         for a in self.names:
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
         self._odom = Odometry()
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = WORLD_FRAME
@@ -192,6 +193,15 @@ class SimBridgeNode(Node):
 
         self.missed_steps = 0
         self.rejections = Rejections(self.get_logger())
+        self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, and once more when done
+            self,
+            lambda: bridge_health(
+                self.diagnostics(), self.driver, self.rejections.by_topic, self.started, self.n_steps, self.timing
+            ),
+            "pybullet",
+            lambda: self.clock.stamp(max(self.published_step, 0)),
+            rec,
+        )
         self.cycle_s: list[float] = []
         self._t_pub = 0.0
         self._wall0 = None
@@ -352,7 +362,7 @@ class SimBridgeNode(Node):
     def _finish(self) -> None:
         self._publish_state()  # the final state, for the recorder
         self.done = True
-        self.publish_diagnostics()
+        self.diag_updater.update()  # the final counters, at once
         self.finished.set_result(True)
         d = self.diagnostics()
         if self.summary_file:
@@ -377,19 +387,6 @@ class SimBridgeNode(Node):
             "cycle_median_us": float(np.median(cyc) * 1e6),
             "cycle_p99_us": float(np.percentile(cyc, 99) * 1e6),
         }
-
-    def publish_diagnostics(self) -> None:
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        st = DiagnosticStatus(
-            name="sim_bridge",
-            hardware_id="pybullet",
-            level=DiagnosticStatus.OK,
-            message="done" if self.done else "running",
-        )
-        st.values = [KeyValue(key=k, value=repr(v)) for k, v in self.diagnostics().items()]
-        msg.status = [st]
-        self.diag_pub.publish(msg)
 
     def destroy_node(self):
         self.rec.close()
