@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # Start a scenario's node graph, one process per node, and stop it cleanly.
 #   scripts/launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--no-record]
+#                           [--namespace /cell1]
 # Uses `ros2 run` where the ros2 CLI exists, else the same installed executables
 # (install/lib/<pkg>/<exe>); each node in a process group of its own, stopped on
 # exit or Ctrl-C with SIGINT, then SIGTERM, then SIGKILL to the whole group. It returns
 # when the bridge has run the scenario and every node has stopped; then (unless
 # --no-record) it merges the nodes' recordings into DIR/bag/ and writes the report
-# from it (coord_eval.evaluate). Node logs: DIR/logs/.
+# from it (coord_eval.evaluate). Node logs: DIR/logs/. --namespace runs every node in a
+# cell namespace (/clock remapped into it), so that two cells share one domain.
 set -euo pipefail
-scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record]}"
+scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record] [--namespace NS]}"
 shift
 # A file relative to the caller's folder stays that file after the cd below; anything
 # else is an installed scenario's name, resolved through the ament index by `graph plan`.
@@ -16,13 +18,14 @@ shift
 source "$(dirname "${BASH_SOURCE[0]}")/bootstrap.sh"
 coord_bootstrap
 cd "$COORD_ROOT"
-out="" timing="lockstep" record=1 sets=()
+out="" timing="lockstep" record=1 sets=() namespace=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="$2"; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
     --timing) timing="$2"; shift 2 ;;
     --no-record) record=0; shift ;;
+    --namespace) namespace="$2"; shift 2 ;;
     *) echo "launch_graph.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -30,9 +33,10 @@ norec=() outarg=()
 [ "$record" = 1 ] || norec=(--no-record)
 [ -n "$out" ] && outarg=(--out "$out")
 # One validation of the scenario: a bad one stops here with a one-line error (exit 2).
-plan="$(python -m coord_bringup.graph plan "$scenario" "${outarg[@]}" --timing "$timing" "${norec[@]}" "${sets[@]}")" \
+plan="$(python -m coord_bringup.graph plan "$scenario" "${outarg[@]}" --timing "$timing" "${norec[@]}" \
+  --namespace "$namespace" "${sets[@]}")" \
   || exit 2
-name="" params="" schedule="no" arms=()
+name="" params="" schedule="no" arms=() nsargs=()
 while IFS='=' read -r key value; do
   case "$key" in
     name) name="$value" ;;
@@ -40,6 +44,7 @@ while IFS='=' read -r key value; do
     params) params="$value" ;;
     arms) read -r -a arms <<<"$value" ;;
     schedule) schedule="$value" ;;
+    ros_args) read -r -a nsargs <<<"$value" ;;
   esac
 done <<<"$plan"
 mkdir -p "$out/logs"
@@ -52,9 +57,9 @@ pids=()
 run_node() {  # run_node LOGNAME PKG EXE [ros args...]
   local log="$out/logs/$1.log" pkg="$2" exe="$3"; shift 3
   if command -v ros2 >/dev/null 2>&1; then
-    setsid ros2 run "$pkg" "$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
+    setsid ros2 run "$pkg" "$exe" --ros-args --params-file "$params" "${nsargs[@]}" "$@" >"$log" 2>&1 &
   else
-    setsid "$COORD_ROOT/install/lib/$pkg/$exe" --ros-args --params-file "$params" "$@" >"$log" 2>&1 &
+    setsid "$COORD_ROOT/install/lib/$pkg/$exe" --ros-args --params-file "$params" "${nsargs[@]}" "$@" >"$log" 2>&1 &
   fi
   pids+=($!)
 }
@@ -95,7 +100,7 @@ for a in "${arms[@]}"; do run_node "arm_$a" coord_arm_module arm_module -r "__no
 [ "$schedule" = yes ] && run_node sequencer coord_bringup sequencer
 run_node sim_bridge coord_sim_bridge sim_bridge -p "summary_file:=$out/logs/sim_bridge.json"
 bridge_pid="${pids[-1]}"
-echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID, $timing); logs in $out/logs" >&2
+echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID${namespace:+, namespace $namespace}, $timing); logs in $out/logs" >&2
 
 # Progress: the bridge logs every tenth of the run.
 tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null \

@@ -8,6 +8,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -288,3 +289,42 @@ def test_capacity_weights_over_the_graph(tmp_path):
     assert not np.allclose(core.weights, 1.0)  # not the configured P = I
     assert r["missed_steps"] == 0 and r["rms_position_error_m"] < 1e-4
     assert abs(r["internal_force_measured_N"] - 20.0) < 0.2
+
+
+def test_two_cells_side_by_side_on_one_domain(in_process_run, tmp_path):
+    """Two complete graphs of the transport in /cell1 (one process per node, from the
+    launch script) and /cell2 (in-process), at the same time on this domain: neither
+    disturbs the other, each computes to the last bit what the single graph computes.
+    Only /diagnostics is shared, by convention; each cell's /clock is its own."""
+    from coord_ros.bag import bag_topics, read_bag
+
+    cell1, cell2 = tmp_path / "cell1", tmp_path / "cell2"
+    launch = [os.path.join(REPO, "scripts", "launch_graph.sh"), SCENARIO, "--out", str(cell1)]
+    procs = [
+        subprocess.Popen(
+            ["bash", *launch, "--set", "duration=2.0", "--namespace", "/cell1"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        ),
+        subprocess.Popen(
+            [sys.executable, "-m", "coord_bringup.graph", "run", SCENARIO, "--out", str(cell2)]
+            + ["--set", "duration=2.0", "--namespace", "cell2"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        ),
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err[-3000:]
+    ref = np.loadtxt(in_process_run[0] / "timeseries.csv", delimiter=",", skiprows=1)
+    for ns, out in (("/cell1", cell1), ("/cell2", cell2)):
+        r = json.loads((out / "report.json").read_text())
+        assert r["steps"] == 2000 and r["missed_steps"] == 0 and r["rejected_commands"] == 0
+        np.testing.assert_array_equal(np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1), ref)
+        topics = bag_topics(out / "bag")
+        assert f"{ns}/clock" in topics and "/clock" not in topics
+        assert all(t.startswith(ns + "/") for t in topics if t != "/diagnostics"), sorted(topics)
+        names = {st.name.split(":")[0] for m in read_bag(out / "bag", ["/diagnostics"]) for st in m.msg.status}
+        assert names == {f"{ns}/{n}" for n in ("sim_bridge", "coordinator", "arm_module_left", "arm_module_right")}

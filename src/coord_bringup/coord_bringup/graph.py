@@ -7,6 +7,10 @@ results as the multi-process graph).
     python -m coord_bringup.graph run SCENARIO --out DIR [--set k=v ...]     # in-process run
     python -m coord_bringup.graph resolve SCENARIO                           # scenario=FILE, name=NAME
 
+--namespace /cell1 runs the graph in a cell namespace (every relative name moves, /clock
+is remapped to /cell1/clock so that two cells' simulated times never mix; /diagnostics
+stays shared, by convention): two cells run side by side on one domain.
+
 SCENARIO is a file, or the name of an installed scenario (share/coord_bringup/config/
 scenarios/NAME.yaml, found through the ament index), e.g. two_arm_transport.
 """
@@ -64,6 +68,29 @@ def node_parameters(
     return params
 
 
+def cell_namespace(namespace: str) -> str:
+    """'/cell1' from 'cell1' or '/cell1'; '' for the root. ValueError on an invalid name."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    ns = namespace.strip()
+    if ns in ("", "/"):
+        return ""
+    ns = "/" + ns.strip("/")
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException as exc:
+        raise ValueError(f"namespace {namespace!r}: {exc}") from None
+    return ns
+
+
+def namespace_ros_args(namespace: str) -> list[str]:
+    """The ROS arguments that move a node into the cell `namespace`: its namespace, and
+    /clock remapped into it (each cell simulates its own time)."""
+    ns = cell_namespace(namespace)
+    return ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"] if ns else []
+
+
 def arm_module_name(arm: str) -> str:
     """The node name of an arm's module (nodes share the cell's namespace)."""
     return f"arm_module_{arm}"
@@ -94,6 +121,7 @@ def run_in_process(
     extra: dict | None = None,
     inspect: Callable[[dict], None] | None = None,
     record: bool = True,
+    namespace: str = "",
     probes: Callable[[object], list] | None = None,
 ) -> dict | None:
     """Run the whole graph in this process and return its report (evaluated from the
@@ -101,8 +129,8 @@ def run_in_process(
     `extra` maps a node name (sim_bridge, coordinator, arm_module_<arm>, ...) to
     more parameters; `inspect`, if given, is called with the nodes by name once the
     run is over (before they are destroyed), for tests that look inside.
-    `probes(context)`, if given, returns more nodes (a test's) to spin with the graph,
-    created before it."""
+    `namespace`: the cell namespace (namespace_ros_args). `probes(context)`, if given,
+    returns more nodes (a test's) to spin with the graph, created before it."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -123,7 +151,8 @@ def run_in_process(
         return [Parameter(k, value=v) for k, v in parameters_of(params, node).items()]
 
     context = rclpy.Context()
-    rclpy.init(context=context)
+    ros_args = namespace_ros_args(namespace)
+    rclpy.init(context=context, args=["coord_graph", "--ros-args", *ros_args] if ros_args else None)
     nodes: dict = {}
     extra_nodes: list = []
     try:
@@ -165,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=False, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--timing", default="lockstep", choices=("lockstep", "realtime"))
+    ap.add_argument("--namespace", default="", help="the cell namespace, e.g. /cell1 (default: the root)")
     ap.add_argument(
         "--no-record",
         action="store_true",
@@ -176,6 +206,11 @@ def main(argv: list[str] | None = None) -> int:
         scn = load_resolved_scenario(args.scenario, args.overrides)
     except ConfigError as exc:
         print(f"error: {exc.in_file(args.scenario).one_line()}", file=sys.stderr)
+        return 2
+    try:
+        namespace = cell_namespace(args.namespace)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.action == "resolve":  # for the scripts: the file, and the name
         print(f"scenario={args.scenario}\nname={scn.name}")
@@ -195,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"name={scn.name}\nout={out}\nparams={path}\narms={' '.join(scn.arm_names)}")
         print(f"schedule={'yes' if scn.schedule else 'no'}")
+        print(f"ros_args={' '.join(namespace_ros_args(namespace))}")
     elif args.action == "arms":
         print(" ".join(scn.arm_names))
     elif args.action == "name":
@@ -215,7 +251,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(path)
     else:
-        print(json.dumps(run_in_process(args.scenario, args.overrides, out, args.timing), indent=2))
+        report = run_in_process(args.scenario, args.overrides, out, args.timing, namespace=namespace)
+        print(json.dumps(report, indent=2))
     return 0
 
 

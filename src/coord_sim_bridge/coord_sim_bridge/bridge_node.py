@@ -215,7 +215,8 @@ class SimBridgeNode(Node):
         for a in self.names:
             if self.cmd_sub[a].get_publisher_count() < 1 or self.js_pub[a].get_subscription_count() < 1:
                 return False
-        return all(self.count_subscribers(t) >= 1 for t in self.wait_for)
+        # count_subscribers does not remap: resolve first (a cell remaps /clock).
+        return all(self.count_subscribers(self.resolve_topic_name(t)) >= 1 for t in self.wait_for)
 
     def _poll(self) -> None:
         now = time.monotonic()
