@@ -22,7 +22,9 @@ from conftest import REPO, scenario_path
 from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND
 from coord_bringup.graph import run_in_process
 from coord_common.config import load_scenario
+from coord_common.se3 import pose_from_wire
 from coord_ros.node_main import make_executor
+from coord_ros.ros_io import msg_to_contact_state
 
 pytestmark = pytest.mark.slow
 
@@ -71,6 +73,13 @@ def test_every_run_leaves_a_rosbag2_that_reads_back_as_the_report(in_process_run
     assert {"/coordinator/internal_force", "/coordinator/error", "/coordinator/group", "/clock"} <= set(topics)
     total = sum(t.count for t in topics.values())
     assert r["recording"] == {"bag": "bag", "messages": total, "complete": True, "cut": []}
+    # A 3D replay: /tf every 10 ms of sim time, and a URDF per arm and for the object.
+    assert topics["/tf"].type == "tf2_msgs/msg/TFMessage" and topics["/tf"].count == steps // 10 + 1
+    for d in ("/left/robot_description", "/right/robot_description", "/object/robot_description"):
+        assert topics[d].type == "std_msgs/msg/String" and topics[d].count == 1
+        assert topics[d].qos[0]["durability"] == "transient_local"
+    (urdf,) = read_bag(bag, ["/left/robot_description"])
+    assert '<link name="left/lbr_iiwa_link_7"' in urdf.msg.data
     # A sample: the object's pose at 1 s, against the desired pose, is the report's error then.
     rows = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
     row = rows[np.argmin(np.abs(rows[:, 0] - 1.0))]
@@ -79,6 +88,29 @@ def test_every_run_leaves_a_rosbag2_that_reads_back_as_the_report(in_process_run
     d = SE3Trajectory.from_waypoints(scn.waypoints).sample(row[0])
     p = odom.msg.pose.pose.position
     np.testing.assert_allclose([p.x, p.y, p.z] - d.position, row[1:4], atol=1e-12)
+    # The /tf sample of that stamp: the object frame is the truth odometry's pose, and the
+    # left tool link's frame carries the tool frame where the arm module computed it.
+    (tf,) = (m for m in read_bag(bag, ["/tf"]) if m.log_time_ns == odom.log_time_ns)
+    frames = {t.child_frame_id: t for t in tf.msg.transforms}
+    assert {f"{a}/lbr_iiwa_link_{i}" for a in ("left", "right") for i in range(8)} | {"object"} == set(frames)
+    assert all(t.header.frame_id == "world" for t in frames.values())
+    o, pose = frames["object"].transform, odom.msg.pose.pose
+    np.testing.assert_allclose(_xyz(o.translation), _xyz(pose.position), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_xyzw(o.rotation), _xyzw(pose.orientation), rtol=0, atol=1e-12)
+    link7 = frames["left/lbr_iiwa_link_7"].transform
+    (contact,) = (m for m in read_bag(bag, ["/left/contact_state"]) if m.log_time_ns == odom.log_time_ns)
+    _, X_tool, _ = msg_to_contact_state(contact.msg)
+    X = pose_from_wire(_xyz(link7.translation), _xyzw(link7.rotation)) * scn.arms["left"].robot.tool_offset.se3()
+    np.testing.assert_allclose(X.translation, X_tool.translation, atol=1e-6)
+    np.testing.assert_allclose(X.rotation, X_tool.rotation, atol=1e-6)
+
+
+def _xyz(v) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def _xyzw(q) -> list[float]:
+    return [q.x, q.y, q.z, q.w]
 
 
 def _column(path, name):

@@ -50,6 +50,7 @@ MESSAGE_PREFIX = MESSAGE_HEAD.size - RECORD_HEAD.size  # channel + log time insi
 
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"  # not installed here: recorded as hand-written CDR
 ROBOT_DESCRIPTION = "/robot_description"
+TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
 
 # As tf2_ros publishes: /tf reliable volatile depth 100; /tf_static and /robot_description
 # (robot_state_publisher) transient local depth 1, so a late subscriber gets them.
@@ -65,6 +66,7 @@ LATCHED_DESCRIPTION_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+TF_STATIC_QOS = LATCHED_DESCRIPTION_QOS  # as tf2_ros' StaticTransformBroadcaster
 # What a channel recorded with qos=None offers in the bag: rclpy's default profile.
 DEFAULT_QOS = QoSProfile(depth=10)
 
@@ -382,6 +384,17 @@ class NodeRecording:
     def record_raw(self, channel_id: int, cdr: bytes, stamp_ns: int) -> None:
         if self.recorder is not None:
             self.recorder.record_raw(channel_id, cdr, stamp_ns)
+
+    def record_tf(self, channel_id: int, transforms: Sequence[TransformData], stamp_ns: int | None = None) -> None:
+        if self.recorder is not None:
+            self.recorder.record_tf(channel_id, transforms, stamp_ns)
+
+    def robot_description(self, urdf: str, topic: str = ROBOT_DESCRIPTION, stamp_ns: int = 0) -> int:
+        """The latched URDF string on `topic` (resolved like every channel: a relative
+        name lands in the node's namespace)."""
+        if self.recorder is None:
+            return 0
+        return self.recorder.robot_description(urdf, self._node.resolve_topic_name(topic), stamp_ns)
 
     def close(self) -> None:
         if self.recorder is not None:

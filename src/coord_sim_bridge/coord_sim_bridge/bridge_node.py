@@ -35,6 +35,7 @@ from coord_ros.params import (
     NodeParameters,
     Param,
     declare_parameters,
+    nonnegative,
     positive,
     settle,
 )
@@ -53,6 +54,7 @@ from coord_ros.ros_io import (
 )
 from coord_sim_bridge.driver import DriverStandIn
 from coord_sim_bridge.health import bridge_health
+from coord_sim_bridge.scene import SceneRecording
 from coord_sim_bridge.sim import PyBulletCell
 
 PARAMETERS = NodeParameters(
@@ -88,6 +90,14 @@ PARAMETERS = NodeParameters(
             positive,
         ),
         RECORD_DIR,
+        Param(
+            "tf_period_s",
+            "double",
+            0.01,
+            "period (sim time) of the recorded /tf of every arm link and object part, for a 3D replay of the bag; "
+            "0: none",
+            nonnegative,
+        ),
         Param(
             "wait_for_subscribers",
             "string_array",
@@ -186,6 +196,8 @@ class SimBridgeNode(Node):
             self._rec_joints = rec.channel(OBJECT_JOINTS_TRUTH, JointState, CONTROL_QOS)
         for a in self.names:
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
+        # /tf and the URDFs, for a 3D replay of the bag (recorded only, decimated).
+        self.scene = SceneRecording(rec, scn, self.cell, int(round(p.tf_period_s / scn.dt)))
         self._odom = Odometry()
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = WORLD_FRAME
@@ -299,6 +311,7 @@ class SimBridgeNode(Node):
         if not (rec or live):
             return
         rec.record(self._rec_clock, self._clock_msg, ns)
+        self.scene.step(self.k, ns)
         X, tw = self.cell.object_state()
         odom_fill(self._odom, ns, "object", X, tw)
         set_stamp(self._wrench.header.stamp, ns)

@@ -244,6 +244,27 @@ class PyBulletCell:
     def part_poses(self) -> dict[str, pin.SE3]:
         return {part: self.part_pose(part) for part in self.part_link}
 
+    def link_poses(self, arm: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """World pose (position, quaternion x y z w) of each URDF link frame of an arm,
+        its fixed base link included (PyBullet's base pose is the base's CoM frame, so
+        that one comes from the scenario), for /tf."""
+        c, a = self.client, self.arms[arm]
+        body = a["body"]
+        if "link_names" not in a:  # once: link indices and names, the base link's
+            n = p.getNumJoints(body, physicsClientId=c)
+            a["link_names"] = [p.getJointInfo(body, j, physicsClientId=c)[12].decode() for j in range(n)]
+            base = self.scenario.arms[arm].base.se3()
+            a["base_link"] = (
+                p.getBodyInfo(body, physicsClientId=c)[0].decode(),
+                (base.translation.copy(), matrix_to_quat_xyzw(base.rotation)),
+            )
+        names = a["link_names"]
+        states = p.getLinkStates(body, list(range(len(names))), computeForwardKinematics=True, physicsClientId=c)
+        poses = dict([a["base_link"]])
+        for name, ls in zip(names, states):
+            poses[name] = (np.asarray(ls[4]), np.asarray(ls[5]))
+        return poses
+
     def _grasp_link(self, arm: str) -> int:
         o = self.scenario.object
         return self.part_link[o.grasp_part(self.scenario.arms[arm].grasp)]
