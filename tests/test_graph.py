@@ -8,6 +8,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -21,7 +22,9 @@ from conftest import REPO, scenario_path
 from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND
 from coord_bringup.graph import run_in_process
 from coord_common.config import load_scenario
+from coord_common.se3 import pose_from_wire
 from coord_ros.node_main import make_executor
+from coord_ros.ros_io import msg_to_contact_state
 
 pytestmark = pytest.mark.slow
 
@@ -70,6 +73,13 @@ def test_every_run_leaves_a_rosbag2_that_reads_back_as_the_report(in_process_run
     assert {"/coordinator/internal_force", "/coordinator/error", "/coordinator/group", "/clock"} <= set(topics)
     total = sum(t.count for t in topics.values())
     assert r["recording"] == {"bag": "bag", "messages": total, "complete": True, "cut": []}
+    # A 3D replay: /tf every 10 ms of sim time, and a URDF per arm and for the object.
+    assert topics["/tf"].type == "tf2_msgs/msg/TFMessage" and topics["/tf"].count == steps // 10 + 1
+    for d in ("/left/robot_description", "/right/robot_description", "/object/robot_description"):
+        assert topics[d].type == "std_msgs/msg/String" and topics[d].count == 1
+        assert topics[d].qos[0]["durability"] == "transient_local"
+    (urdf,) = read_bag(bag, ["/left/robot_description"])
+    assert '<link name="left/lbr_iiwa_link_7"' in urdf.msg.data
     # A sample: the object's pose at 1 s, against the desired pose, is the report's error then.
     rows = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
     row = rows[np.argmin(np.abs(rows[:, 0] - 1.0))]
@@ -78,6 +88,29 @@ def test_every_run_leaves_a_rosbag2_that_reads_back_as_the_report(in_process_run
     d = SE3Trajectory.from_waypoints(scn.waypoints).sample(row[0])
     p = odom.msg.pose.pose.position
     np.testing.assert_allclose([p.x, p.y, p.z] - d.position, row[1:4], atol=1e-12)
+    # The /tf sample of that stamp: the object frame is the truth odometry's pose, and the
+    # left tool link's frame carries the tool frame where the arm module computed it.
+    (tf,) = (m for m in read_bag(bag, ["/tf"]) if m.log_time_ns == odom.log_time_ns)
+    frames = {t.child_frame_id: t for t in tf.msg.transforms}
+    assert {f"{a}/lbr_iiwa_link_{i}" for a in ("left", "right") for i in range(8)} | {"object"} == set(frames)
+    assert all(t.header.frame_id == "world" for t in frames.values())
+    o, pose = frames["object"].transform, odom.msg.pose.pose
+    np.testing.assert_allclose(_xyz(o.translation), _xyz(pose.position), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_xyzw(o.rotation), _xyzw(pose.orientation), rtol=0, atol=1e-12)
+    link7 = frames["left/lbr_iiwa_link_7"].transform
+    (contact,) = (m for m in read_bag(bag, ["/left/contact_state"]) if m.log_time_ns == odom.log_time_ns)
+    _, X_tool, _ = msg_to_contact_state(contact.msg)
+    X = pose_from_wire(_xyz(link7.translation), _xyzw(link7.rotation)) * scn.arms["left"].robot.tool_offset.se3()
+    np.testing.assert_allclose(X.translation, X_tool.translation, atol=1e-6)
+    np.testing.assert_allclose(X.rotation, X_tool.rotation, atol=1e-6)
+
+
+def _xyz(v) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def _xyzw(q) -> list[float]:
+    return [q.x, q.y, q.z, q.w]
 
 
 def _column(path, name):
@@ -164,7 +197,7 @@ def test_bridge_exposes_the_documented_interface(bridge):
     expected = {
         "/clock": "rosgraph_msgs/msg/Clock",
         "/object/odom_truth": "nav_msgs/msg/Odometry",
-        "/sim/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     }
     for a in ("left", "right"):
         expected[f"/{a}/joint_states"] = "sensor_msgs/msg/JointState"
@@ -289,3 +322,42 @@ def test_capacity_weights_over_the_graph(tmp_path):
     assert not np.allclose(core.weights, 1.0)  # not the configured P = I
     assert r["missed_steps"] == 0 and r["rms_position_error_m"] < 1e-4
     assert abs(r["internal_force_measured_N"] - 20.0) < 0.2
+
+
+def test_two_cells_side_by_side_on_one_domain(in_process_run, tmp_path):
+    """Two complete graphs of the transport in /cell1 (one process per node, from the
+    launch script) and /cell2 (in-process), at the same time on this domain: neither
+    disturbs the other, each computes to the last bit what the single graph computes.
+    Only /diagnostics is shared, by convention; each cell's /clock is its own."""
+    from coord_ros.bag import bag_topics, read_bag
+
+    cell1, cell2 = tmp_path / "cell1", tmp_path / "cell2"
+    launch = [os.path.join(REPO, "scripts", "launch_graph.sh"), SCENARIO, "--out", str(cell1)]
+    procs = [
+        subprocess.Popen(
+            ["bash", *launch, "--set", "duration=2.0", "--namespace", "/cell1"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        ),
+        subprocess.Popen(
+            [sys.executable, "-m", "coord_bringup.graph", "run", SCENARIO, "--out", str(cell2)]
+            + ["--set", "duration=2.0", "--namespace", "cell2"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        ),
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err[-3000:]
+    ref = np.loadtxt(in_process_run[0] / "timeseries.csv", delimiter=",", skiprows=1)
+    for ns, out in (("/cell1", cell1), ("/cell2", cell2)):
+        r = json.loads((out / "report.json").read_text())
+        assert r["steps"] == 2000 and r["missed_steps"] == 0 and r["rejected_commands"] == 0
+        np.testing.assert_array_equal(np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1), ref)
+        topics = bag_topics(out / "bag")
+        assert f"{ns}/clock" in topics and "/clock" not in topics
+        assert all(t.startswith(ns + "/") for t in topics if t != "/diagnostics"), sorted(topics)
+        names = {st.name.split(":")[0] for m in read_bag(out / "bag", ["/diagnostics"]) for st in m.msg.status}
+        assert names == {f"{ns}/{n}" for n in ("sim_bridge", "coordinator", "arm_module_left", "arm_module_right")}

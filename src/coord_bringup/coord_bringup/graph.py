@@ -10,6 +10,9 @@ results as the multi-process graph).
 
 `run` exits as coord_eval.evaluate does (0 passed, 1 a verdict bound exceeded, 2 a
 malformed scenario, 3 the run itself failed).
+--namespace /cell1 runs the graph in a cell namespace (every relative name moves, /clock
+is remapped to /cell1/clock so that two cells' simulated times never mix; /diagnostics
+stays shared, by convention): two cells run side by side on one domain.
 
 SCENARIO is a file, or the name of an installed scenario (share/coord_bringup/config/
 scenarios/NAME.yaml, found through the ament index), e.g. two_arm_transport.
@@ -73,6 +76,29 @@ def node_parameters(
     return params
 
 
+def cell_namespace(namespace: str) -> str:
+    """'/cell1' from 'cell1' or '/cell1'; '' for the root. ValueError on an invalid name."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    ns = namespace.strip()
+    if ns in ("", "/"):
+        return ""
+    ns = "/" + ns.strip("/")
+    try:
+        validate_namespace(ns)
+    except InvalidNamespaceException as exc:
+        raise ValueError(f"namespace {namespace!r}: {exc}") from None
+    return ns
+
+
+def namespace_ros_args(namespace: str) -> list[str]:
+    """The ROS arguments that move a node into the cell `namespace`: its namespace, and
+    /clock remapped into it (each cell simulates its own time)."""
+    ns = cell_namespace(namespace)
+    return ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"] if ns else []
+
+
 def arm_module_name(arm: str) -> str:
     """The node name of an arm's module (nodes share the cell's namespace)."""
     return f"arm_module_{arm}"
@@ -105,6 +131,8 @@ def run_in_process(
     record: bool = True,
     sim_time: bool = False,
     during: Callable[[dict, object], None] | None = None,
+    namespace: str = "",
+    probes: Callable[[object], list] | None = None,
 ) -> dict | None:
     """Run the whole graph in this process and return its report (evaluated from the
     nodes' recordings, as after a multi-process run; None without `record`).
@@ -112,7 +140,9 @@ def run_in_process(
     more parameters; `inspect`, if given, is called with the nodes by name once the
     run is over (before they are destroyed), for tests that look inside; `during`, if
     given, is called with the nodes and the executor between callbacks while the graph
-    runs (a test that stops a node mid-run removes it from the executor)."""
+    runs (a test that stops a node mid-run removes it from the executor).
+    `namespace`: the cell namespace (namespace_ros_args). `probes(context)`, if given,
+    returns more nodes (a test's) to spin with the graph, created before it."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -133,10 +163,14 @@ def run_in_process(
         return [Parameter(k, value=v) for k, v in parameters_of(params, node).items()]
 
     context = rclpy.Context()
-    rclpy.init(context=context)
+    ros_args = namespace_ros_args(namespace)
+    rclpy.init(context=context, args=["coord_graph", "--ros-args", *ros_args] if ros_args else None)
     nodes: dict = {}
+    extra_nodes: list = []
     try:
         kw = {"context": context}
+        if probes is not None:
+            extra_nodes = list(probes(context))
         nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
         for key in params:
             name = key.rsplit("/", 1)[-1]
@@ -146,7 +180,7 @@ def run_in_process(
             nodes["sequencer"] = SequencerNode(parameter_overrides=overrides_of("sequencer"), **kw)
         bridge = nodes["sim_bridge"] = SimBridgeNode(parameter_overrides=overrides_of("sim_bridge"), **kw)
         executor = make_executor(context)
-        for n in nodes.values():
+        for n in [*extra_nodes, *nodes.values()]:
             executor.add_node(n)
         if during is None:
             executor.spin_until_future_complete(bridge.finished, timeout_sec=timeout_s)
@@ -163,7 +197,7 @@ def run_in_process(
         if inspect is not None:
             inspect(nodes)
     finally:
-        for n in nodes.values():
+        for n in [*nodes.values(), *extra_nodes]:
             n.destroy_node()  # closes each node's recording
         rclpy.shutdown(context=context)
     if not record:
@@ -178,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=False, default=None)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--timing", default="lockstep", choices=("lockstep", "realtime"))
+    ap.add_argument("--namespace", default="", help="the cell namespace, e.g. /cell1 (default: the root)")
     ap.add_argument(
         "--no-record",
         action="store_true",
@@ -190,6 +225,11 @@ def main(argv: list[str] | None = None) -> int:
         scn = load_resolved_scenario(args.scenario, args.overrides)
     except ConfigError as exc:
         print(f"error: {exc.in_file(args.scenario).one_line()}", file=sys.stderr)
+        return 2
+    try:
+        namespace = cell_namespace(args.namespace)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.action == "resolve":  # for the scripts: the file, and the name
         print(f"scenario={args.scenario}\nname={scn.name}")
@@ -210,6 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"name={scn.name}\nout={out}\nparams={path}\narms={' '.join(scn.arm_names)}")
         print(f"schedule={'yes' if scn.schedule else 'no'}")
+        print(f"ros_args={' '.join(namespace_ros_args(namespace))}")
     elif args.action == "arms":
         print(" ".join(scn.arm_names))
     elif args.action == "name":
@@ -237,7 +278,9 @@ def main(argv: list[str] | None = None) -> int:
         if os.path.exists(stale):  # a failed run must not leave an earlier run's report behind
             os.remove(stale)
         try:
-            report = run_in_process(args.scenario, args.overrides, out, args.timing, sim_time=args.use_sim_time)
+            report = run_in_process(
+                args.scenario, args.overrides, out, args.timing, sim_time=args.use_sim_time, namespace=namespace
+            )
         except Exception as exc:  # a node that cannot start, a timeout, no samples: one line, exit 3
             traceback.print_exc()
             print(f"FAILED {scn.name}: the run failed: {type(exc).__name__}: {exc}", file=sys.stderr)

@@ -15,9 +15,10 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
-from coord_bringup.sequence import Outcome, Sequence
+from coord_bringup.sequence import Outcome, Sequence, sequencer_health
 from coord_common.hardware import clock_origin_ns
 from coord_common.stamps import seconds
+from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import OVERRIDES, RECORD_DIR, SCENARIO_FILE, NodeParameters, declare_parameters
 from coord_ros.recording import NodeRecording
 from coord_ros.ros_io import (
@@ -36,7 +37,7 @@ PARAMETERS = NodeParameters(
     executable="sequencer",
     summary="Plays a scenario's schedule: at each event's sim time (/clock) a tool target, a grasp or a "
     "mode switch; each outcome on /sequencer/events.",
-    params=(SCENARIO_FILE, OVERRIDES, RECORD_DIR),
+    params=(SCENARIO_FILE, OVERRIDES, RECORD_DIR, DIAGNOSTIC_PERIOD),
     example="--ros-args -p scenario_file:=handover",
 )
 
@@ -60,10 +61,14 @@ class SequencerNode(Node):
         # The run starts at /clock's origin (the stand-in driver's step 0), or at the first /clock seen.
         self._clock0 = clock_origin_ns(scn)
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
+        self._clock_ns: int | None = None
+        self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz
+            self, lambda: sequencer_health(self.seq, self._clock_ns is not None), scn.name, lambda: self._clock_ns, rec
+        )
         self.get_logger().info(f"{scn.name}: {len(self.seq.events)} scheduled events")
 
     def _on_clock(self, msg: Clock) -> None:
-        ns = stamp_ns(msg.clock)
+        ns = self._clock_ns = stamp_ns(msg.clock)
         if self._clock0 is None:
             self._clock0 = ns
         t = seconds(ns - self._clock0)

@@ -19,7 +19,6 @@ import sys
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -33,6 +32,7 @@ from coord_common.cell import initial_joint_positions
 from coord_common.input_checks import torque_plausible
 from coord_common.stamps import StepClock
 from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
+from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
     RECORD_DIR,
@@ -41,6 +41,7 @@ from coord_ros.params import (
     NodeParameters,
     Param,
     declare_parameters,
+    nonnegative,
     positive,
     settle,
 )
@@ -61,6 +62,8 @@ from coord_ros.ros_io import (
 )
 from coord_sim_bridge.driver import DriverStandIn
 from coord_sim_bridge.emulation import ArmEmulation, clock_base_ns
+from coord_sim_bridge.health import bridge_health
+from coord_sim_bridge.scene import SceneRecording
 from coord_sim_bridge.sim import PyBulletCell
 
 PARAMETERS = NodeParameters(
@@ -97,6 +100,14 @@ PARAMETERS = NodeParameters(
         ),
         RECORD_DIR,
         Param(
+            "tf_period_s",
+            "double",
+            0.01,
+            "period (sim time) of the recorded /tf of every arm link and object part, for a 3D replay of the bag; "
+            "0: none",
+            nonnegative,
+        ),
+        Param(
             "wait_for_subscribers",
             "string_array",
             [""],
@@ -114,6 +125,7 @@ PARAMETERS = NodeParameters(
             "PyBullet GUI instead of DIRECT",
             default_doc="scenario `sim.gui`",
         ),
+        DIAGNOSTIC_PERIOD,
     ),
     example="--ros-args -p scenario_file:=two_arm_transport -p timing:=lockstep",
 )
@@ -217,7 +229,8 @@ class SimBridgeNode(Node):
         }
         for a in self.names:
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "sim/diagnostics", LATCHED_QOS)
+        # /tf and the URDFs, for a 3D replay of the bag (recorded only, decimated).
+        self.scene = SceneRecording(rec, scn, self.cell, int(round(p.tf_period_s / scn.dt)))
         self._odom = Odometry()
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = WORLD_FRAME
@@ -225,6 +238,15 @@ class SimBridgeNode(Node):
 
         self.missed_steps = 0
         self.rejections = Rejections(self.get_logger())
+        self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, and once more when done
+            self,
+            lambda: bridge_health(
+                self.diagnostics(), self.driver, self.rejections.by_topic, self.started, self.n_steps, self.timing
+            ),
+            "pybullet",
+            lambda: self.clock.stamp(max(self.published_step, 0)),
+            rec,
+        )
         self.cycle_s: list[float] = []
         self._t_pub = 0.0
         self._wall0 = None
@@ -252,7 +274,8 @@ class SimBridgeNode(Node):
         for a in self.names:
             if self.cmd_sub[a].get_publisher_count() < 1 or self.js_pub[a].get_subscription_count() < 1:
                 return False
-        return all(self.count_subscribers(t) >= 1 for t in self.wait_for)
+        # count_subscribers does not remap: resolve first (a cell remaps /clock).
+        return all(self.count_subscribers(self.resolve_topic_name(t)) >= 1 for t in self.wait_for)
 
     def _poll(self) -> None:
         now = time.monotonic()
@@ -376,6 +399,7 @@ class SimBridgeNode(Node):
                 if live and j not in self.sensed_junctions:
                     self.junction_pub[j].publish(msg)
         rec.record(self._rec_clock, self._clock_msg, ns)
+        self.scene.step(self.k, ns)
         X, tw = self.cell.object_state()
         odom_fill(self._odom, ns, "object", X, tw)
         set_stamp(self._wrench.header.stamp, ns)
@@ -449,7 +473,7 @@ class SimBridgeNode(Node):
     def _finish(self) -> None:
         self._publish_state()  # the final state, for the recorder
         self.done = True
-        self.publish_diagnostics()
+        self.diag_updater.update()  # the final counters, at once
         self.finished.set_result(True)
         d = self.diagnostics()
         if self.summary_file:
@@ -476,19 +500,6 @@ class SimBridgeNode(Node):
             "cycle_median_us": float(np.median(cyc) * 1e6),
             "cycle_p99_us": float(np.percentile(cyc, 99) * 1e6),
         }
-
-    def publish_diagnostics(self) -> None:
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        st = DiagnosticStatus(
-            name="sim_bridge",
-            hardware_id="pybullet",
-            level=DiagnosticStatus.OK,
-            message="done" if self.done else "running",
-        )
-        st.values = [KeyValue(key=k, value=repr(v)) for k, v in self.diagnostics().items()]
-        msg.status = [st]
-        self.diag_pub.publish(msg)
 
     def destroy_node(self):
         self.rec.close()
