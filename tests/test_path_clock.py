@@ -1,0 +1,47 @@
+"""The path's own time (coord_common.path_clock): a hold stops x_d, a resume starts it
+again from rest, with tau, r = dtau/dt and rdot consistent and continuous."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coord_common.path_clock import PathClock
+
+
+def test_running_is_the_run_time():
+    c = PathClock()
+    assert c.at(3.25) == (3.25, 1.0, 0.0) and c.running
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    t_hold=st.floats(0.0, 5.0),
+    pause=st.floats(0.0, 3.0),
+    ramp=st.floats(0.05, 2.0),
+)
+def test_hold_and_resume_are_smooth(t_hold, pause, ramp):
+    c = PathClock()
+    assert c.hold(t_hold) == pytest.approx(t_hold)
+    assert c.at(t_hold + pause) == (pytest.approx(t_hold), 0.0, 0.0)
+    t1 = t_hold + pause
+    c.resume(t1, ramp)
+    ts = np.linspace(t1, t1 + 1.5 * ramp, 3001)
+    out = np.array([c.at(t) for t in ts])
+    tau, r, rdot = out.T
+    h = ts[1] - ts[0]
+    np.testing.assert_allclose(np.gradient(tau, h)[1:-1], r[1:-1], atol=2e-3)
+    np.testing.assert_allclose(np.gradient(r, h)[1:-1], rdot[1:-1], atol=5e-3 / ramp)
+    assert r[0] == 0.0 and rdot[0] == 0.0 and r[-1] == 1.0 and c.running is False
+    assert np.all(np.diff(tau) >= 0.0)
+    # After the ramp the path runs at full rate, behind the run by the time it stood still.
+    assert tau[-1] == pytest.approx(ts[-1] - pause - 0.5 * ramp)
+
+
+def test_a_resume_needs_a_ramp():
+    c = PathClock()
+    c.hold(1.0)
+    with pytest.raises(ValueError, match="ramp_s"):
+        c.resume(2.0, 0.0)
