@@ -8,7 +8,10 @@ prints a table. Not part of the test suite: it measures this machine.
 3. The graph in realtime at dt = 2 ms and 1 ms: achieved step rate, the age of the
    command applied (steps between the state it answers and the step it acts on:
    p50, p99, max, the fraction more than one step old), tracking RMS against lockstep.
-4. CPU per step of each node, from its process CPU time.
+4. CPU per step of each node, from its process CPU time: all of it (`cpu_us_per_step`), the
+   part after start-up (`cpu_loop_us_per_step`: imports, models and the simulator excluded;
+   a short run's total is mostly its start-up), and of that the main thread's (the Python
+   callbacks and rclpy; the rest is the DDS threads').
 5. Scaling: 2, 3 and 4 arms (two_arm_transport, three_arm_ring, four_arm_ring).
 6. Multi-rate: coordinator.period_steps 1, 2, 4 at dt = 1 ms in realtime.
 
@@ -57,12 +60,17 @@ def floor(n_arms: int, steps: int) -> dict:
         procs[f"arm_{a}"] = subprocess.Popen([*py, "--role", "arm", "--arm", a], stdout=subprocess.PIPE, text=True)
     procs["bridge"] = subprocess.Popen([*py, "--role", "bridge"], stdout=subprocess.PIPE, text=True)
     cpu = {name: _wait4(p, 600) for name, p in procs.items()}
-    out = json.loads(procs["bridge"].stdout.read().strip().splitlines()[-1])
+    outs = {name: json.loads(p.stdout.read().strip().splitlines()[-1]) for name, p in procs.items()}
     return {
         "arms": n_arms,
         "steps": steps,
-        "steps_per_s": out["steps_per_s"],
+        "steps_per_s": outs["bridge"]["steps_per_s"],
         "cpu_us_per_step": {k: 1e6 * v / steps for k, v in cpu.items()},
+        # without the start-up (imports, node): the loop's own CPU, and its main thread's share
+        "cpu_loop_us_per_step": {k: 1e6 * (v - outs[k]["cpu_startup_s"]) / steps for k, v in cpu.items()},
+        "cpu_main_thread_loop_us_per_step": {
+            k: 1e6 * (outs[k]["cpu_main_thread_s"] - outs[k]["cpu_startup_s"]) / steps for k in cpu
+        },
     }
 
 
@@ -80,11 +88,14 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
     with open(os.path.join(out_dir, "logs", "sim_bridge.json")) as f:
         sim = json.load(f)
     steps = sim["steps"]
-    cpu = {}
+    cpu, loop, main = {}, {}, {}
     for f in os.listdir(stats):
         with open(os.path.join(stats, f)) as fh:
             s = json.load(fh)
         cpu[s["node"]] = 1e6 * s["cpu_s"] / max(steps, 1)
+        if s.get("cpu_startup_s") is not None:  # the node's CPU once built (models, simulator, imports excluded)
+            loop[s["node"]] = 1e6 * (s["cpu_s"] - s["cpu_startup_s"]) / max(steps, 1)
+            main[s["node"]] = 1e6 * (s["cpu_main_thread_s"] - s["cpu_startup_s"]) / max(steps, 1)
     r = {
         "scenario": os.path.basename(scenario),
         "timing": timing,
@@ -97,6 +108,8 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
         "missed_steps": sim["missed_steps"],
         "command_age_steps": sim.get("command_age_steps"),
         "cpu_us_per_step": cpu,
+        "cpu_loop_us_per_step": loop,
+        "cpu_main_thread_loop_us_per_step": main,
     }
     report = os.path.join(out_dir, "report.json")
     if record and os.path.exists(report):
@@ -190,6 +203,19 @@ def main(argv: list[str] | None = None) -> int:
             f"{sec:18s} {name:22s} {f(sps, '%8.0f'):>8s} {f(rms * 1e3 if rms is not None else None, '%8.4f'):>8s} "
             f"{f(p50, '%8.0f'):>8s} {f(p99, '%5.0f'):>5s} {f(mx, '%5d'):>5s} {f(frac, '%8.4f'):>8s}"
         )
+    print("\nCPU per step, us (all / after start-up / its main thread)")
+    for sec, runs in result.items():
+        if not isinstance(runs, dict):
+            continue
+        for name, r in runs.items():
+            if not isinstance(r, dict) or "cpu_us_per_step" not in r:
+                continue
+            loop, main = r.get("cpu_loop_us_per_step", {}), r.get("cpu_main_thread_loop_us_per_step", {})
+            cells = [
+                f"{k} {v:.0f}/{loop.get(k, float('nan')):.0f}/{main.get(k, float('nan')):.0f}"
+                for k, v in sorted(r["cpu_us_per_step"].items())
+            ]
+            print(f"{sec:18s} {name:10s} " + ", ".join(cells))
     print(f"\nwritten: {os.path.join(args.out, 'bench.json')}")
     return 0
 

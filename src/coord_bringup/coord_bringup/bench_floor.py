@@ -139,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     node = rclpy.create_node(f"floor_{args.role}" + (f"_{args.arm}" if args.arm else ""))
     ex = make_executor()
     ex.add_node(node)
+    startup = time.process_time()  # CPU before the loop (imports, rclpy, the node)
     try:
         if args.role == "bridge":
             out = bridge(node, ex, arms, args.steps)
@@ -149,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         node.destroy_node()
         rclpy.shutdown()
-    print(json.dumps(out))
+    print(json.dumps({**out, "cpu_startup_s": startup, "cpu_main_thread_s": time.thread_time()}))
     return 0
 
 

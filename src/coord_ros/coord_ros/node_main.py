@@ -67,6 +67,8 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
         # spin(), spin_until_future_complete() and spin_once(None) never fired this
         # node's timers when it ran in a process of its own (rclpy 7.1.6, seen here).
         finished = until(node) if until is not None else Future()
+        global _cpu_at_spin
+        _cpu_at_spin = time.process_time()  # the node is built: the rest is its run
         while rclpy.ok() and not finished.done():
             executor.spin_once(timeout_sec=0.1)
         end = time.monotonic() + linger_s  # so that latched results reach late subscribers
@@ -107,11 +109,23 @@ def _fatal(name: str, what: str, exc: BaseException) -> int:
     return 1
 
 
+_cpu_at_spin: float | None = None  # process CPU seconds when the node started spinning
+
+
 def _write_stats(node) -> None:
-    """With COORD_STATS_DIR set (the benchmark), the process's CPU time at exit."""
+    """With COORD_STATS_DIR set (the benchmark), the process's CPU time at exit, the part
+    of it spent before the node spun (imports, models, the simulator: `cpu_startup_s`),
+    and the main thread's (the Python callbacks and rclpy; the rest is DDS's threads)."""
     folder = os.environ.get("COORD_STATS_DIR")
     if not folder:
         return
     name = node.get_name()
+    stats = {
+        "node": name,
+        "cpu_s": time.process_time(),
+        "cpu_startup_s": _cpu_at_spin,
+        "cpu_main_thread_s": time.thread_time(),
+        "pid": os.getpid(),
+    }
     with open(os.path.join(folder, f"{name}.json"), "w") as f:
-        json.dump({"node": name, "cpu_s": time.process_time(), "pid": os.getpid()}, f)
+        json.dump(stats, f)
