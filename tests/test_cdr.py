@@ -13,10 +13,13 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from coord_ros.cdr import (
     CdrError,
+    Float64ArrayDecoder,
+    Float64ArrayEncoder,
     JointStateDecoder,
     JointStateEncoder,
     decode_float64_array,
     decode_joint_state,
+    encode_clock,
     encode_float64_array,
     encode_joint_state,
 )
@@ -117,3 +120,30 @@ def test_the_caching_decoder_notices_a_new_layout():
     assert out[3].tolist() == [] and out[4].tolist() == [1.0, 2.0]
     c = encode_joint_state(3, "world", ["y"], [5.0, 6.0], [], [])
     assert dec.decode(c)[2] == ["y"]
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(min_value=0, max_value=9), st.integers(min_value=0, max_value=2**32 - 1))
+def test_the_fixed_length_float64_codec_is_rclpys(n, seed):
+    """The arm modules' effort commands and the bridge's reading of them: rclpy's bytes
+    both ways, and anything else (another length, a layout) read field by field."""
+    x = np.random.default_rng(seed).normal(size=n) * 100.0
+    data = Float64ArrayEncoder(n).encode(x)
+    assert data == encode_float64_array(x)
+    assert np.array_equal(deserialize_message(data, Float64MultiArray).data, x)
+    out = Float64ArrayDecoder(n).decode(serialize_message(Float64MultiArray(data=x.tolist())))
+    assert out.dtype == np.float64 and out.flags.writeable and np.array_equal(out, x)
+    assert np.array_equal(Float64ArrayDecoder(n + 1).decode(data), x)  # another length: the general path
+    msg = Float64MultiArray(data=x.tolist())
+    msg.layout.dim = [MultiArrayDimension(label="joints", size=n, stride=n)]
+    assert np.array_equal(Float64ArrayDecoder(n).decode(serialize_message(msg)), x)
+    assert Float64ArrayEncoder(n).encode(list(x) + [1.0]) == encode_float64_array(list(x) + [1.0])
+
+
+@given(st.integers(min_value=0, max_value=2**31 * 1_000_000_000 - 1))
+def test_the_clock_bytes_are_rclpys(ns):
+    from rosgraph_msgs.msg import Clock
+
+    msg = deserialize_message(encode_clock(ns), Clock)
+    assert msg.clock.sec * 1_000_000_000 + msg.clock.nanosec == ns
+    assert encode_clock(ns) == serialize_message(msg)

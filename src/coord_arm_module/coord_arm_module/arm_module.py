@@ -29,6 +29,7 @@ from coord_common.distribution import capacity_alpha
 from coord_common.hardware import HardwareProfile
 from coord_common.input_checks import JointStateBounds, StampGuard, torque_plausible
 from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
+from coord_common.se3 import all_finite
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
 
@@ -137,7 +138,7 @@ class ArmModuleCore:
 
     def on_command(self, stamp_ns: int, psi: np.ndarray, f_s: np.ndarray) -> StepResult | None:
         """Store the coordinator's output; returns a torque if a state was waiting for it."""
-        if psi.shape != (6,) or f_s.shape != (6,) or not (np.all(np.isfinite(psi)) and np.all(np.isfinite(f_s))):
+        if psi.shape != (6,) or f_s.shape != (6,) or not (all_finite(psi) and all_finite(f_s)):
             raise InputError("coordinator command: psi and f_s must be 6 finite values")
         if self.last_state_ns is not None and stamp_ns > self.last_state_ns:
             raise InputError(
@@ -298,7 +299,7 @@ class ArmModuleCore:
         """(45)-(46): the tool frame follows its own move; F_s,i = 0."""
         psi = resolved_acceleration(self.model, self._desired(self.run_time(ns)), self.modes.kp, self.modes.kv)
         tau, tau_m = arm_torques(self.model, psi, np.zeros(6), self.posture)
-        if not np.all(np.isfinite(tau)):
+        if not all_finite(tau):
             return self._hold(self.model.q.copy(), self.model.v.copy(), "independent law gave a non-finite torque")
         self.tau_m = tau_m
         self.mode = INDEPENDENT

@@ -21,7 +21,7 @@ from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, 
 from coord_arm_module.health import arm_module_health
 from coord_common.cell import initial_joint_positions
 from coord_common.modes import HOLD
-from coord_ros.cdr import CdrError, JointStateDecoder, encode_float64_array
+from coord_ros.cdr import CdrError, Float64ArrayEncoder, JointStateDecoder
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -117,6 +117,7 @@ class ArmModuleNode(Node):
         self._command_speakers = TopicSpeakers(self, self.command_sub)
         self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
         self._contact = contact_state_encoder()
+        self._effort = Float64ArrayEncoder(self.core.n)
         self._pending_since = None
         self._last_mode = None
         # Mode switching (45)-(46), docs/modes.md.
@@ -256,7 +257,7 @@ class ArmModuleNode(Node):
             else:
                 self.get_logger().info(text)
             self._last_mode = res.mode
-        data = encode_float64_array(self.core.to_driver(res.tau))
+        data = self._effort.encode(self.core.to_driver(res.tau))
         self.cmd_pub.publish(data)
         self.rec.record_raw(self._rec_effort, data, self.core.last_state_ns or 0)
 

@@ -29,6 +29,14 @@ def load_placed_model(urdf: str, base: pin.SE3, gravity: np.ndarray | None = Non
     return model
 
 
+def symmetric_from_upper(dst: np.ndarray, upper: np.ndarray, lower: tuple[np.ndarray, np.ndarray]) -> None:
+    """dst = the symmetric matrix whose upper triangle (with the diagonal) is `upper`'s
+    (crba fills only that); `lower` = np.tril_indices(n, -1). The same numbers as
+    triu(M) + triu(M, 1).T, without its ~20 us of temporaries."""
+    dst[:] = upper
+    dst[lower] = dst.T[lower]
+
+
 def order_joint_state(expected: list[str], names, position, velocity) -> tuple[np.ndarray, np.ndarray]:
     """(q, v) in the `expected` joint order from a JointState's fields; ValueError
     on wrong lengths, unknown or missing joints, or non-finite values."""
@@ -88,6 +96,7 @@ class ArmModel:
         self.J = np.zeros((6, self.n))
         self.Jdot_qdot = np.zeros(6)
         self.M = np.zeros((self.n, self.n))
+        self._lower = np.tril_indices(self.n, -1)
         self.N = np.zeros(self.n)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -100,8 +109,7 @@ class ArmModel:
         self.J[:] = pin.getFrameJacobian(m, d, self.tool_id, LWA)
         # Classical, not spatial, acceleration at qdd = 0 is Jd qd (READING-NOTES 3).
         self.Jdot_qdot[:] = pin.getFrameClassicalAcceleration(m, d, self.tool_id, LWA).vector
-        M = pin.crba(m, d, q)
-        self.M[:] = np.triu(M) + np.triu(M, 1).T
+        symmetric_from_upper(self.M, pin.crba(m, d, q), self._lower)
         self.N[:] = pin.nonLinearEffects(m, d, q, v) + self.damping * v
 
     @property

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from coord_common.config import HardwareSpec, Scenario
+from coord_common.se3 import all_finite
 
 
 class JointMap:
@@ -60,7 +61,7 @@ class JointMap:
             q, v = np.asarray(position, dtype=float), np.asarray(velocity, dtype=float)
         else:
             q, v = np.asarray(position, dtype=float)[take], np.asarray(velocity, dtype=float)[take]
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (all_finite(q) and all_finite(v)):
             raise ValueError(f"{self.what}: non-finite position or velocity")
         return q, v
 

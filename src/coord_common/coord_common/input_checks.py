@@ -23,6 +23,7 @@ import pinocchio as pin
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
 from coord_common.config.checks import InputChecksSpec
+from coord_common.se3 import all_finite, norm
 
 
 class StampGuard:
@@ -60,10 +61,10 @@ class StampGuard:
 
 def torque_plausible(tau: np.ndarray, limits: np.ndarray, factor: float) -> str | None:
     """None if |tau_i| <= factor * limit_i for every joint (and finite), else why not."""
-    if not np.all(np.isfinite(tau)):
+    if not all_finite(tau):
         return "non-finite torque"
     over = np.abs(tau) > factor * limits
-    if np.any(over):
+    if over.any():
         i = int(np.argmax(np.abs(tau) / limits))
         return (
             f"joint {i + 1} torque {tau[i]:.4g} N·m is more than {factor:g} × its limit {limits[i]:g} N·m "
@@ -85,14 +86,14 @@ class JointStateBounds:
 
     def check(self, q: np.ndarray, v: np.ndarray) -> str | None:
         bad = (q < self.lower) | (q > self.upper)
-        if np.any(bad):
+        if bad.any():
             i = int(np.argmax(bad))
             return (
                 f"{self.names[i]} at {q[i]:.4g} rad is outside its limits [{self.lower[i]:.4g}, {self.upper[i]:.4g}] "
                 "(with input_checks.joint_limit_margin_rad)"
             )
         fast = np.abs(v) > self.vmax
-        if np.any(fast):
+        if fast.any():
             i = int(np.argmax(fast))
             return (
                 f"{self.names[i]} at {v[i]:.4g} rad/s is faster than {self.vmax[i]:.4g} rad/s "
@@ -126,13 +127,13 @@ class ContactStateBounds:
     def check(self, ns: int, X: pin.SE3, twist: np.ndarray) -> str | None:
         """None if plausible (it becomes the last accepted), else why not."""
         p = X.translation
-        d = float(np.linalg.norm(p - self.centre))
+        d = norm(p - self.centre)
         if not d <= self.radius:
             return (
                 f"tool frame {d:.4g} m from the arm's first joint, beyond its reach {self.radius:.4g} m "
                 "(with input_checks.workspace_margin_m)"
             )
-        v, w = float(np.linalg.norm(twist[:3])), float(np.linalg.norm(twist[3:]))
+        v, w = norm(twist[:3]), norm(twist[3:])
         if not v <= self.vmax:
             return f"tool frame moving at {v:.4g} m/s (input_checks.max_contact_speed_m_s {self.vmax:g})"
         if not w <= self.wmax:
@@ -140,7 +141,7 @@ class ContactStateBounds:
         if self.last is not None:
             t0, X0, _ = self.last
             p0 = X0.translation
-            jump, allowed = float(np.linalg.norm(p - p0)), self.vmax * max(ns - t0, 0) * 1e-9 + self.jump_margin
+            jump, allowed = norm(p - p0), self.vmax * max(ns - t0, 0) * 1e-9 + self.jump_margin
             if jump > allowed:
                 return (
                     f"tool frame {jump:.4g} m from its last accepted position, more than {allowed:.4g} m "

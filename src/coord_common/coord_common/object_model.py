@@ -23,6 +23,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
+from coord_common.arm_model import symmetric_from_upper
 from coord_common.config import JointSpec, ObjectSpec, Scenario
 from coord_common.se3 import cross3
 
@@ -62,6 +63,7 @@ class ObjectModel:
         self.G = np.zeros((self.nv, 6 * self.k))
         self.drift = np.zeros(6 * self.k)
         self.M = np.zeros((self.nv, self.nv))
+        self._lower = np.tril_indices(self.nv, -1)
         self.N = np.zeros(self.nv)
 
     @classmethod
@@ -135,8 +137,7 @@ class ObjectModel:
             J = pin.getFrameJacobian(m, d, fid, LWA)
             self.G[:, 6 * i : 6 * i + 6] = J.T
             self.drift[6 * i : 6 * i + 6] = pin.getFrameClassicalAcceleration(m, d, fid, LWA).vector
-        M = pin.crba(m, d, q)
-        self.M[:] = np.triu(M) + np.triu(M, 1).T
+        symmetric_from_upper(self.M, pin.crba(m, d, q), self._lower)
         self.N[:] = pin.nonLinearEffects(m, d, q, v)
         if self.nj:
             self.N[6:] += self.joint_damping[6:] * v[6:]

@@ -7,8 +7,21 @@ Conventions (REP 103): metres, radians, right-handed frames. Quaternions are
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
+
+
+def norm(x: np.ndarray) -> float:
+    """|x| of a real vector: np.linalg.norm's very number (it computes sqrt(x . x) too),
+    without its ~4 us of argument handling."""
+    return math.sqrt(x.dot(x))
+
+
+def all_finite(x: np.ndarray) -> bool:
+    """Whether every entry is finite: np.all(np.isfinite(x)) without np.all's ~2 us wrapper."""
+    return bool(np.isfinite(x).all())
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:

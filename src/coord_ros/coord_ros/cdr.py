@@ -242,6 +242,12 @@ class JointStateDecoder:
             self._key = None
 
 
+# ---------------------------------------------------------------- rosgraph_msgs/Clock
+def encode_clock(ns: int) -> bytes:
+    """A rosgraph_msgs/Clock at `ns` (builtin_interfaces/Time: int32 sec, uint32 nanosec)."""
+    return _HEADER + _STAMP.pack(*divmod(int(ns), 1_000_000_000))
+
+
 # ---------------------------------------------------------------- std_msgs/Float64MultiArray
 def encode_float64_array(data) -> bytes:
     """A Float64MultiArray with an empty layout, as a forward_command_controller takes it."""
@@ -250,6 +256,37 @@ def encode_float64_array(data) -> bytes:
     w.u32(0)  # layout.data_offset
     w.doubles(data)
     return w.bytes()
+
+
+class Float64ArrayEncoder:
+    """encode_float64_array's bytes for arrays of a fixed length: one struct.pack."""
+
+    def __init__(self, n: int):
+        # payload: dim count 0, data_offset 0, data count n, then (aligned to 8) the doubles
+        self._struct = struct.Struct(f"<III{_pad(12, 8) if n else 0}x{n}d")
+        self._n = n
+
+    def encode(self, data) -> bytes:
+        if len(data) != self._n:
+            return encode_float64_array(data)
+        return _HEADER + self._struct.pack(0, 0, self._n, *data)
+
+
+class Float64ArrayDecoder:
+    """decode_float64_array, with a fast path for the layout a forward_command_controller
+    is sent (an empty layout, one array of the expected length): its values are read
+    straight off the bytes; anything else is read field by field."""
+
+    def __init__(self, n: int):
+        self._n = n
+        self._prefix = _HEADER + _U32.pack(0) + _U32.pack(0) + _U32.pack(n)
+        self._offset = len(self._prefix) + (_pad(12, 8) if n else 0)
+        self._size = self._offset + 8 * n
+
+    def decode(self, data: bytes) -> np.ndarray:
+        if len(data) == self._size and data[: len(self._prefix)] == self._prefix:
+            return np.frombuffer(data, dtype="<f8", count=self._n, offset=self._offset).astype(float)
+        return decode_float64_array(data)
 
 
 def decode_float64_array(data: bytes) -> np.ndarray:

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from coord_common.se3 import pose_from_wire, pose_to_wire
+from coord_common.se3 import all_finite, pose_from_wire, pose_to_wire
 from coord_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 
 WORLD_FRAME = "world"
@@ -224,7 +224,7 @@ def parse_contact_state(frame: str, names, position) -> tuple[pin.SE3, np.ndarra
     quaternion or a non-finite value."""
     _check_layout(frame, names, position, CONTACT_STATE, "contact state")
     p = np.asarray(position, dtype=float)
-    if not np.all(np.isfinite(p)):
+    if not all_finite(p):
         raise ValueError("non-finite pose or twist")
     return pose_from_wire(p[:3], p[3:7]), p[7:]
 

@@ -30,8 +30,9 @@ from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
 from coord_common.input_checks import torque_plausible
+from coord_common.se3 import all_finite
 from coord_common.stamps import StepClock
-from coord_ros.cdr import CdrError, JointStateEncoder, decode_float64_array
+from coord_ros.cdr import CdrError, Float64ArrayDecoder, JointStateEncoder, encode_clock
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -194,6 +195,7 @@ class SimBridgeNode(Node):
             self.grasp_pub[a].publish(Bool(data=self.cell.is_attached(a)))
             n = len(self.emu[a].names)
             self._js_msgs[a] = JointStateEncoder("", self.emu[a].names, n, n, n)
+        self._command_decoder = {a: Float64ArrayDecoder(len(self.joint_names[a])) for a in self.names}
         self.odom_pub = self.create_publisher(Odometry, "object/odom_truth", CONTROL_QOS)
         # A parts-matching object: each moving joint's position and velocity (evaluation only).
         self.object_joint_names = list(scn.object.joint_names)
@@ -234,7 +236,6 @@ class SimBridgeNode(Node):
         self._odom = Odometry()
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = WORLD_FRAME
-        self._clock_msg = Clock()
 
         self.missed_steps = 0
         self.rejections = Rejections(self.get_logger())
@@ -309,7 +310,7 @@ class SimBridgeNode(Node):
     def _on_command(self, arm: str, data: bytes) -> None:
         """An arm module's effort command: checked as a driver would, then kept."""
         try:
-            tau = decode_float64_array(data)
+            tau = self._command_decoder[arm].decode(data)
         except CdrError as exc:
             tau = None
             problem = f"not a std_msgs/Float64MultiArray: {exc}"
@@ -318,7 +319,7 @@ class SimBridgeNode(Node):
             pass
         elif tau.shape != (n,):
             problem = f"{len(tau)} values for {n} joints"
-        elif not np.all(np.isfinite(tau)):
+        elif not all_finite(tau):
             problem = "non-finite values"
         else:  # as a driver's limits: far beyond them is a fault, not a command to clip
             problem = torque_plausible(tau, self._torque_limits[arm], self.scenario.input_checks.torque_reject_factor)
@@ -384,8 +385,8 @@ class SimBridgeNode(Node):
                     self.junction_pub[j].publish(msg)
         self._t_pub = time.monotonic()
         base = self.clock_base_ns + ns  # /clock: the drivers' time base
-        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = divmod(base, 1_000_000_000)
-        self.clock_pub.publish(self._clock_msg)
+        clock = encode_clock(base)  # CDR bytes: no rclpy message per step
+        self.clock_pub.publish(clock)
         live = self.publish_truth and self.k % self._truth_every == 0
         if not (rec or live):
             return
@@ -398,7 +399,7 @@ class SimBridgeNode(Node):
                 rec.record(self._rec_junction[j], msg)
                 if live and j not in self.sensed_junctions:
                     self.junction_pub[j].publish(msg)
-        rec.record(self._rec_clock, self._clock_msg, ns)
+        rec.record_raw(self._rec_clock, clock, ns)
         self.scene.step(self.k, ns)
         X, tw = self.cell.object_state()
         odom_fill(self._odom, ns, "object", X, tw)

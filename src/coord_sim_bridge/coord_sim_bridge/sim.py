@@ -21,7 +21,7 @@ import pinocchio as pin
 import pybullet as p
 
 from coord_common.config import Scenario
-from coord_common.se3 import cross3, make_pose, matrix_to_quat_xyzw, quat_xyzw_to_matrix
+from coord_common.se3 import all_finite, cross3, make_pose, matrix_to_quat_xyzw, quat_xyzw_to_matrix
 
 
 def _pose(pos, orn) -> pin.SE3:
@@ -387,11 +387,12 @@ class PyBulletCell:
         command is refused (zero torque, counted); returns whether it was clipped."""
         a = self.arms[arm]
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != a["applied"].shape or not np.all(np.isfinite(tau)):
+        if tau.shape != a["applied"].shape or not all_finite(tau):
             self.nonfinite_commands += 1
             tau = np.zeros_like(a["applied"])
-        clipped = np.clip(tau, -a["limits"], a["limits"])
-        saturated = bool(np.any(clipped != tau))
+        limits = a["limits"]
+        clipped = np.minimum(np.maximum(tau, -limits), limits)  # np.clip's numbers, without its wrapper
+        saturated = bool((clipped != tau).any())
         a["saturated_steps"] += int(saturated)
         a["applied"] = clipped
         a["torque_sq_sum"] += clipped * clipped
@@ -418,7 +419,7 @@ class PyBulletCell:
 
     def torque_margin(self) -> float:
         """min over arms and joints of 1 - |tau|/tau_max for the torques applied now."""
-        return min(float(np.min(1.0 - np.abs(a["applied"]) / a["limits"])) for a in self.arms.values())
+        return min(float((1.0 - np.abs(a["applied"]) / a["limits"]).min()) for a in self.arms.values())
 
     def step(self) -> None:
         """Advance dt. Torque commands last one step: set them again before each."""
