@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from coord_common.se3 import norm, scaled_identity
+
 
 def weighted_pinv(G: np.ndarray, P: np.ndarray) -> np.ndarray:
     """G_P^+ = P^-1 G^T (G P^-1 G^T)^-1 (4, 30, A2).
@@ -27,7 +29,7 @@ def weighted_pinv(G: np.ndarray, P: np.ndarray) -> np.ndarray:
 def null_space_projector(G: np.ndarray) -> np.ndarray:
     """Orthogonal projector onto null(G) (the internal forces):
     I - G^T (G G^T)^-1 G, G of full row rank (memo assumption (3))."""
-    return np.eye(G.shape[1]) - G.T @ np.linalg.solve(G @ G.T, G)
+    return scaled_identity(G.shape[1]) - G.T @ np.linalg.solve(G @ G.T, G)
 
 
 def internal_force(G: np.ndarray, F_request: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -49,7 +51,7 @@ def squeeze_request(grasp_positions: list[np.ndarray], pairs: list[tuple[int, in
     F = np.zeros(6 * k)
     for i, j, f in pairs:
         d = grasp_positions[j] - grasp_positions[i]
-        n = np.linalg.norm(d)
+        n = norm(d)
         if n < 1e-9:
             raise ValueError(f"grasps {i} and {j} coincide: a squeeze between them has no direction")
         u = d / n

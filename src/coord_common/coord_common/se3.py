@@ -7,6 +7,7 @@ Conventions (REP 103): metres, radians, right-handed frames. Quaternions are
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -17,6 +18,14 @@ def norm(x: np.ndarray) -> float:
     """|x| of a real vector: np.linalg.norm's very number (it computes sqrt(x . x) too),
     without its ~4 us of argument handling."""
     return math.sqrt(x.dot(x))
+
+
+@functools.lru_cache(maxsize=64)
+def scaled_identity(n: int, scale: float = 1.0) -> np.ndarray:
+    """scale * np.eye(n), made once (read-only): the per-step laws add it to small matrices."""
+    a = scale * np.eye(n)
+    a.flags.writeable = False
+    return a
 
 
 def all_finite(x: np.ndarray) -> bool:
@@ -66,13 +75,13 @@ def pose_to_wire(X: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
 def pose_from_wire(position, quat_xyzw) -> pin.SE3:
     """The pose of `pose_to_wire`'s form; ValueError unless the quaternion is finite
     and of norm 1 within 1e-3 (it is then normalized)."""
-    x, y, z, w = (float(c) for c in quat_xyzw)
+    x, y, z, w = map(float, quat_xyzw)
     q = pin.Quaternion(w, x, y, z)
     n = q.norm()
-    if not (np.isfinite(n) and abs(n - 1.0) < 1e-3):
+    if not (math.isfinite(n) and abs(n - 1.0) < 1e-3):
         raise ValueError(f"orientation quaternion has norm {n:.6g}, expected 1")
     q.normalize()
-    return pin.SE3(q.toRotationMatrix(), np.array([float(c) for c in position]))
+    return pin.SE3(q.toRotationMatrix(), np.array(position, dtype=float))
 
 
 def wire_roundtrip(X: pin.SE3) -> pin.SE3:

@@ -9,6 +9,7 @@ angular velocity and acceleration are exact: omega = sd R_i w, omegad = sdd R_i 
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +49,7 @@ class SE3Trajectory:
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError("waypoint times must increase")
         self.times = np.asarray(times, dtype=float)
+        self._times = self.times.tolist()  # for bisect: np.searchsorted's index without its ~3 us
         self.positions = [np.asarray(p, dtype=float) for p in positions]
         self.rotations = [np.asarray(R, dtype=float) for R in rotations]
         self.axes = [rotation_log(a.T @ b) for a, b in zip(self.rotations, self.rotations[1:])]
@@ -76,7 +78,7 @@ class SE3Trajectory:
             return PoseSample(self.positions[-1], self.rotations[-1], z, z, z, z)
         if t <= self.times[0]:
             return PoseSample(self.positions[0], self.rotations[0], z, z, z, z)
-        i = int(np.searchsorted(self.times, t, side="right") - 1)
+        i = bisect_right(self._times, t) - 1
         T = self.times[i + 1] - self.times[i]
         s, ds, dds = min_jerk((t - self.times[i]) / T)
         sd, sdd = ds / T, dds / (T * T)

@@ -198,6 +198,13 @@ class JointStateDecoder:
 
     def __init__(self):
         self._key: bytes | None = None
+        self.checked: list[str] | None = None  # the names of the layout a caller has checked (same_layout)
+
+    def same_layout(self, names) -> bool:
+        """Whether `names` (of a message just decoded) is the layout last marked
+        `checked`: a message read at the learnt offsets has its frame and names
+        byte for byte, and returns the very list of them."""
+        return names is not None and names is self.checked
 
     def decode(self, data: bytes) -> tuple[int, str, list[str], np.ndarray, np.ndarray, np.ndarray]:
         """(stamp_ns, frame_id, names, position, velocity, effort); CdrError on bad bytes."""

@@ -214,9 +214,9 @@ def command_encoder() -> JointStateEncoder:
 
 def contact_state_values(X: pin.SE3, twist: np.ndarray) -> list[float]:
     """The tool (grasp) frame's pose in `world` and its twist [v; w] at the tool
-    origin, world axes, as `position` carries them."""
-    t, q = pose_to_wire(X)
-    return [*t.tolist(), *q.tolist(), *np.asarray(twist, dtype=float).tolist()]
+    origin, world axes, as `position` carries them (pose_to_wire's numbers)."""
+    q = pin.Quaternion(X.rotation)
+    return [*X.translation.tolist(), q.x, q.y, q.z, q.w, *np.asarray(twist, dtype=float).tolist()]
 
 
 def parse_contact_state(frame: str, names, position) -> tuple[pin.SE3, np.ndarray]:
@@ -241,7 +241,12 @@ def decode_contact_state(decoder: JointStateDecoder, data: bytes) -> tuple[int, 
         ns, frame, names, position, _, _ = decoder.decode(data)
     except CdrError as exc:
         raise ValueError(f"not a sensor_msgs/JointState: {exc}") from None
-    return (ns, *parse_contact_state(frame, names, position))
+    if not decoder.same_layout(names):
+        _check_layout(frame, names, position, CONTACT_STATE, "contact state")
+        decoder.checked = names
+    if not all_finite(position):
+        raise ValueError("non-finite pose or twist")
+    return ns, pose_from_wire(position[:3], position[3:7]), position[7:]
 
 
 def decode_command(decoder: JointStateDecoder, data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
@@ -249,7 +254,10 @@ def decode_command(decoder: JointStateDecoder, data: bytes) -> tuple[int, np.nda
         ns, frame, names, position, _, _ = decoder.decode(data)
     except CdrError as exc:
         raise ValueError(f"not a sensor_msgs/JointState: {exc}") from None
-    return (ns, *parse_command(frame, names, position))
+    if not decoder.same_layout(names):
+        _check_layout(frame, names, position, COMMAND, "command")
+        decoder.checked = names
+    return ns, position[:6], position[6:]
 
 
 def _check_layout(frame: str, names, position, expected: tuple[str, ...], what: str) -> None:
