@@ -116,6 +116,7 @@ class ArmModuleNode(Node):
         self._js_speakers = TopicSpeakers(self, js_sub)
         self._command_speakers = TopicSpeakers(self, self.command_sub)
         self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
+        self._js_topic, self._command_in_topic = f"{a}/joint_states", f"{a}/command"  # as rejections name them
         self._contact = contact_state_encoder()
         self._effort = Float64ArrayEncoder(self.core.n)
         self._pending_since = None
@@ -207,14 +208,14 @@ class ArmModuleNode(Node):
         self.rejections.reject(what, exc, "the last safe command stays in force")
 
     def _on_joint_state(self, data: bytes) -> None:
-        if not self._spoken_by_owner(self._js_speakers, f"{self.arm}/joint_states", "no torque sent for it"):
+        if not self._spoken_by_owner(self._js_speakers, self._js_topic, "no torque sent for it"):
             return
         try:
             ns, _, names, position, velocity, _ = self._js_decoder.decode(data)
             q, v = self.core.parse_joint_state(names, position, velocity)
             res = self.core.on_joint_state(ns, q, v)
         except (InputError, CdrError) as exc:
-            self._reject(f"{self.arm}/joint_states", exc)
+            self._reject(self._js_topic, exc)
             return
         X, tw = self.core.contact_state()
         data = self._contact.encode(ns, contact_state_values(X, tw))
@@ -232,13 +233,13 @@ class ArmModuleNode(Node):
         self._send(res)
 
     def _on_command(self, data: bytes) -> None:
-        if not self._spoken_by_owner(self._command_speakers, f"{self.arm}/command", "the last safe command stays"):
+        if not self._spoken_by_owner(self._command_speakers, self._command_in_topic, "the last safe command stays"):
             return
         try:
             ns, psi, f_s = decode_command(self._command_decoder, data)
             res = self.core.on_command(ns, psi, f_s)
         except (InputError, ValueError) as exc:
-            self._reject(f"{self.arm}/command", exc)
+            self._reject(self._command_in_topic, exc)
             return
         self._publish_mode()
         self._send(res)

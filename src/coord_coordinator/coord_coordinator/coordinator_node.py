@@ -21,6 +21,7 @@ from std_srvs.srv import SetBool
 
 from coord_common.hardware import JointMap
 from coord_common.object_model import state_to_world
+from coord_common.se3 import norm
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_coordinator.health import coordinator_health, group_levels
@@ -120,6 +121,7 @@ class CoordinatorNode(Node):
             self._contact_decoder[a] = JointStateDecoder()
         # Who may speak (docs/safety.md): each arm's own module, one gripper per arm.
         self._speakers: dict[str, TopicSpeakers] = {}
+        self._contact_topic = {a: topic(a, "contact_state") for a in self.names}
         for a in self.names:
             sub = self.create_subscription(
                 JointState,
@@ -217,7 +219,7 @@ class CoordinatorNode(Node):
         self._publish(out)
 
     def _on_contact(self, arm: str, data: bytes) -> None:
-        if not self._spoken_by_owner(topic(arm, "contact_state")):
+        if not self._spoken_by_owner(self._contact_topic[arm]):
             return
         try:
             out = self.core.on_contact(arm, *decode_contact_state(self._contact_decoder[arm], data))
@@ -313,7 +315,7 @@ class CoordinatorNode(Node):
         self._publish_group()  # membership first: a dropped arm waits for this or a command
         if out is None:
             return
-        dropped = float(np.linalg.norm(out.f_not_internal))
+        dropped = norm(out.f_not_internal)
         if dropped > 1e-6 and self._log("not_internal"):
             self.get_logger().warning(
                 f"the squeeze request is not all internal: {dropped:.3g} (N, N*m) of it dropped (36)-(39)"
@@ -326,7 +328,7 @@ class CoordinatorNode(Node):
         stamps = self.core.step_stamps
         rec = self.rec
         for i, a in enumerate(self.core.members):  # each arm's command in that arm's own stamp
-            values = np.concatenate([out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6]])
+            values = [*out.psi[6 * i : 6 * i + 6].tolist(), *out.f_s[6 * i : 6 * i + 6].tolist()]
             data = self._command.encode(stamps[a], values)
             self.command_pub[a].publish(data)
             rec.record_raw(self._rec_command[a], data, stamps[a])

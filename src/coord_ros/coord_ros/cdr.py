@@ -186,7 +186,7 @@ class JointStateEncoder:
         for count, v in zip(self._counts, (position, velocity, effort)):
             values.append(count)
             if count:
-                values.extend(v)
+                values.extend(v.tolist() if isinstance(v, np.ndarray) else v)  # floats, not numpy scalars
         stamp = _STAMP.pack(*divmod(int(stamp_ns), 1_000_000_000))
         return b"".join((_HEADER, stamp, self._middle, self._tail.pack(*values)))
 

@@ -104,6 +104,7 @@ class PyBulletCell:
         if scenario.table is not None:
             self._make_table()
         self.steps = 0
+        self._joint_states: dict[str, tuple[int, np.ndarray, np.ndarray]] = {}  # arm -> (step, q, qd)
         self.nonfinite_commands = 0
         self.min_margin = 1.0  # min over steps, arms and joints of 1 - |tau|/tau_max applied
 
@@ -218,10 +219,15 @@ class PyBulletCell:
 
     # ------------------------------------------------------------------ state
     def joint_state(self, arm: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q, qd, applied torque) in the arm's joint order."""
+        """(q, qd, applied torque) in the arm's joint order. Read from PyBullet once per
+        step (the bridge wants it to publish, then to actuate), copies handed out."""
         a = self.arms[arm]
-        st = p.getJointStates(a["body"], a["joints"], physicsClientId=self.client)
-        return np.array([s[0] for s in st]), np.array([s[1] for s in st]), a["applied"].copy()
+        cached = self._joint_states.get(arm)
+        if cached is None or cached[0] != self.steps:
+            st = p.getJointStates(a["body"], a["joints"], physicsClientId=self.client)
+            cached = (self.steps, np.array([s[0] for s in st]), np.array([s[1] for s in st]))
+            self._joint_states[arm] = cached
+        return cached[1].copy(), cached[2].copy(), a["applied"].copy()
 
     def object_state(self) -> tuple[pin.SE3, np.ndarray]:
         """Object frame pose and world-axes twist [v; w] of the object frame's origin."""
