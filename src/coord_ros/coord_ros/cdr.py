@@ -20,6 +20,8 @@ import struct
 import numpy as np
 
 _HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
+_EMPTY = np.zeros(0)  # an empty array field, shared by the decoders' fast path (read-only)
+_EMPTY.flags.writeable = False
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 
@@ -212,9 +214,16 @@ class JointStateDecoder:
         if key is not None and len(data) == self._size and data[12 : 12 + len(key)] == key:
             sec, nsec = _STAMP.unpack_from(data, 4)
             vals = self._tail.unpack_from(data, 12 + len(key))
-            if all(vals[a - 1] == b - a for a, b in self._slices):
-                arrays = [np.array(vals[a:b]) for a, b in self._slices]
-                return sec * 1_000_000_000 + nsec, self._frame, self._names, arrays[0], arrays[1], arrays[2]
+            (a0, b0), (a1, b1), (a2, b2) = self._slices
+            if vals[a0 - 1] == b0 - a0 and vals[a1 - 1] == b1 - a1 and vals[a2 - 1] == b2 - a2:
+                return (
+                    sec * 1_000_000_000 + nsec,
+                    self._frame,
+                    self._names,
+                    np.array(vals[a0:b0]) if b0 > a0 else _EMPTY,
+                    np.array(vals[a1:b1]) if b1 > a1 else _EMPTY,
+                    np.array(vals[a2:b2]) if b2 > a2 else _EMPTY,
+                )
         out = decode_joint_state(data)
         self._learn(data, out)
         return out
