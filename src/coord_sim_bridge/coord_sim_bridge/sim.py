@@ -384,7 +384,7 @@ class PyBulletCell:
         if a["constraint"] is None:
             return np.zeros(6)
         r = np.asarray(p.getConstraintState(a["constraint"], physicsClientId=self.client))
-        R_frame = (self._link_com_pose(a["body"], a["tool_link"]) * a["parent_frame"]).rotation
+        R_frame = (self._link_com_pose(a["body"], a["tool_link"], fresh=False) * a["parent_frame"]).rotation
         return -np.concatenate([r[:3], R_frame @ r[3:]])
 
     # ------------------------------------------------------------------ stepping
