@@ -65,10 +65,18 @@ def test_lockstep_uses_the_previous_steps_command_and_waits_for_it(core):
     res = core.on_command(DT, np.ones(6), np.zeros(6))
     assert res is not None and core.pending is None
     assert core.on_joint_state(3 * DT, q, v).mode == "cooperative"  # command(2), stored before
-    # No command at all: hold with gravity compensation after the timeout.
+    # No command at all after the (optional) wall-clock backstop: a grasping arm holds its grasp.
     assert core.on_joint_state(4 * DT, q, v) is None
     res = core.on_timeout()
+    assert res.mode == "grasp_hold" and "timed out" in res.reason
+    # An arm that does not grasp holds its joints, with gravity compensation.
+    core.on_grasp_state(False)
+    assert core.on_joint_state(5 * DT, q, v) is None
+    res = core.on_timeout()
     assert res.mode == "hold" and "timed out" in res.reason
+    for k in range(6, 9):  # the switch of law is slew limited: it ramps to the joint hold's torque
+        core.on_joint_state(k * DT, q, v)
+        res = core.on_timeout()
     np.testing.assert_allclose(res.tau, core.model.N, atol=1e-9)  # at rest and at q_hold: N only
 
 
@@ -79,7 +87,7 @@ def test_realtime_holds_when_the_coordinator_is_stale(transport):
     core.on_command(0, np.zeros(6), np.zeros(6))
     assert core.on_joint_state(5 * DT, q, v).mode == "cooperative"
     modes = [core.on_joint_state(k * DT, q, v).mode for k in range(6, 50)]
-    assert modes[:5] == ["cooperative"] * 5 and modes[-1] == "hold"  # older than 10 ms
+    assert modes[:5] == ["cooperative"] * 5 and modes[-1] == "grasp_hold"  # older than 10 ms: the grasp held
 
 
 def test_one_future_stamp_never_becomes_the_reference(core):

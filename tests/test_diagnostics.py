@@ -60,14 +60,16 @@ def test_arm_module_levels(transport):
     assert (h.level, h.message) == (OK, "commanding")
     assert core.on_joint_state(DT, q, v) is not None  # answered with the command of state 0
     assert core.on_joint_state(2 * DT, q, v) is None  # waits for the command of state 1, which does not come
-    assert core.on_timeout().mode == "hold"
+    assert core.on_timeout().mode == "grasp_hold"  # in the group and grasping: the grasp is held
     h = arm_module_health(core, {}, True, 3)
-    assert h.level == ERROR and "holding" in h.message, h.message
+    assert h.level == ERROR and "holding the grasp" in h.message, h.message
+    assert h.values["grasp_holds"] == "1" and h.values["grasp_hold_last_to_s"] == "none"
     core.on_joint_state(3 * DT, q, v)
     assert core.on_command(2 * DT, np.zeros(6), np.zeros(6)).mode == "cooperative"  # the hold is history
     h = arm_module_health(core, {"left/joint_states": 2}, True, 4)
     assert h.level == WARN and "held 1 steps" in h.message and "rejected 2" in h.message, h.message
     assert h.values["rejected/left/joint_states"] == "2"
+    assert h.values["grasp_hold_last_to_s"] == "0.003"  # the hold ended with the command for state 3
 
 
 def test_bridge_levels(transport):

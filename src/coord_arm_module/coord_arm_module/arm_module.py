@@ -4,8 +4,16 @@ Timing (docs/timing.md): the coordinator's output stamped t_{k-1} (computed
 from the arms' state at t_{k-1}) is applied with the joint state of t_k; the
 very first step waits for the output computed from its own state. In
 lockstep the module waits for exactly that output, so runs are deterministic;
-in realtime it uses the newest output not older than `stale_after_s`. With no
-usable output it holds position with gravity compensation.
+in realtime it uses the newest output not older than `stale_after_s`.
+
+When the coordinator's output stops (realtime: stale; lockstep: the coordinator
+lost, by DDS liveliness or its publisher leaving the graph, or an optional
+wall-clock backstop) an arm that is in the group and grasping holds its grasp:
+task-space PD about the contact frame's pose where the hold began, through the
+same law (44), with the last F_s received as feed-forward, so the object's share
+stays carried (docs/safety.md). Any other arm, or one with no command yet, holds
+its joints (PD with gravity compensation). Every torque it commands is slew
+limited (`fault_response.torque_slew_Nm`), so a switch of law ramps.
 
 Modes (45)-(46), docs/modes.md: `independent` follows the arm's own tool
 target with resolved-acceleration control (46); `joining` is still (46) until
@@ -28,20 +36,26 @@ from coord_common.config import ModesSpec, Scenario
 from coord_common.distribution import capacity_alpha
 from coord_common.hardware import HardwareProfile
 from coord_common.input_checks import JointStateBounds, StampGuard, torque_plausible
-from coord_common.modes import COOPERATIVE, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
+from coord_common.modes import COOPERATIVE, GRASP_HOLD, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
+from coord_common.slew import SlewLimiter
 from coord_common.stamps import StepClock, seconds
 from coord_common.trajectory import SE3Trajectory
 
 # Realtime: the first states of a run come before any coordinator command.
 HOLD_BEFORE_FIRST_COMMAND = "no coordinator command yet"
+# Why the coordinator's output stopped (the grasp hold's reasons; the hold_steps keys).
+STALE = "no fresh coordinator command"  # realtime: older than stale_after_s
+TIMED_OUT = "coordinator command timed out"  # lockstep: the optional wall-clock backstop
+COORDINATOR_LOST = "coordinator lost"  # lockstep: liveliness lost, or its publisher left
 
 
 @dataclass
 class StepResult:
     tau: np.ndarray
-    mode: str  # the law used: cooperative (44), independent (46) or hold
+    mode: str  # the law used: cooperative (44), independent (46), grasp_hold ((44) about a pose) or hold
     reason: str = ""
     rejected: str = ""  # the command this step was to use, rejected (why); the last plausible one used
+    slew_limited: bool = False  # the torque was moved less than the law asked (fault_response.torque_slew_Nm)
 
 
 @dataclass
@@ -120,6 +134,14 @@ class ArmModuleCore:
         self.torque_factor = checks.torque_reject_factor
         self._plausible_command: tuple[np.ndarray, np.ndarray] | None = None  # the last one used
         self.rejected_commands = 0  # commands whose torque was implausible (the last plausible one used)
+        # Faults (docs/safety.md): the slew limit on every torque commanded, and the grasp hold.
+        faults = scenario.fault_response
+        self.slew = SlewLimiter(faults.torque_slew_Nm)
+        self.grasp_hold_kp, self.grasp_hold_kv = faults.grasp_hold_kp, faults.grasp_hold_kv
+        self.coordinator_alive = True  # lockstep: cleared when the coordinator is lost (the node watches it)
+        self._grasp_target = None  # the grasp hold's pose (a PoseSample at rest) and feed-forward F_s
+        self._grasp_f_s: np.ndarray | None = None
+        self.grasp_holds: list[dict] = []  # per hold: from_s, to_s (None while held), steps, reason
 
     # ------------------------------------------------------------------ inputs
     def parse_joint_state(self, names: list[str], position, velocity) -> tuple[np.ndarray, np.ndarray]:
@@ -156,11 +178,14 @@ class ArmModuleCore:
         if self.pending is not None and self.wanted_ns == stamp_ns:
             ns, q, v = self.pending
             self.pending = None
-            return self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns)
+            return self._out(self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns))
         return None
 
     def on_joint_state(self, stamp_ns: int, q: np.ndarray, v: np.ndarray) -> StepResult | None:
         """A new state; returns the torque now, or None while (lockstep) its command is awaited."""
+        return self._out(self._on_joint_state(stamp_ns, q, v))
+
+    def _on_joint_state(self, stamp_ns: int, q: np.ndarray, v: np.ndarray) -> StepResult | None:
         why = self.joint_bounds.check(q, v)
         if why is None:
             why = self.stamps.check(stamp_ns)
@@ -186,13 +211,15 @@ class ArmModuleCore:
         if self.lockstep:
             if wanted in self.commands:
                 return self._compute(stamp_ns, q, v, self.commands[wanted], wanted)
+            if not self.coordinator_alive:  # nothing to wait for: hold at once
+                return self._coordinator_silent(q, v, COORDINATOR_LOST)
             self.pending = (stamp_ns, q, v)
             return None
         newest = max(self.commands) if self.commands else None
         if newest is None:
             return self._hold(q, v, HOLD_BEFORE_FIRST_COMMAND)
         if stamp_ns - newest > self.stale_ns:
-            return self._hold(q, v, "no fresh coordinator command")
+            return self._coordinator_silent(q, v, STALE)
         return self._compute(stamp_ns, q, v, self.commands[newest], newest)
 
     def wanted_stamp(self, stamp_ns: int) -> int:
@@ -256,7 +283,7 @@ class ArmModuleCore:
             ):
                 ns, q, v = self.pending
                 self._enter_independent()
-                return self._independent(ns)
+                return self._out(self._independent(ns))
         return None
 
     def check_target(self, X: pin.SE3) -> None:
@@ -305,12 +332,28 @@ class ArmModuleCore:
         return StepResult(tau, INDEPENDENT)
 
     def on_timeout(self) -> StepResult | None:
-        """Lockstep: the awaited command did not come in time; hold instead."""
+        """Lockstep: the awaited command did not come within the node's wall-clock
+        backstop (`command_timeout_s`, off by default); hold instead."""
         if self.pending is None:
             return None
         _, q, v = self.pending
         self.pending = None
-        return self._hold(q, v, "coordinator command timed out")
+        return self._out(self._coordinator_silent(q, v, TIMED_OUT))
+
+    def on_coordinator_lost(self) -> StepResult | None:
+        """Lockstep: the coordinator is gone (its liveliness lost, or its command
+        publisher left the graph): stop waiting. A waiting state is answered with the
+        hold now, and every state after it at once, until a command answers one."""
+        self.coordinator_alive = False
+        if self.pending is None:
+            return None
+        _, q, v = self.pending
+        self.pending = None
+        return self._out(self._coordinator_silent(q, v, COORDINATOR_LOST))
+
+    def on_coordinator_alive(self) -> None:
+        """The coordinator's command publisher is alive (again): wait for its commands."""
+        self.coordinator_alive = True
 
     # ------------------------------------------------------------------ laws
     def contact_state(self):
@@ -345,6 +388,54 @@ class ArmModuleCore:
         self.mode = COOPERATIVE
         return StepResult(tau, COOPERATIVE, rejected=rejected)
 
+    def _out(self, res: StepResult | None) -> StepResult | None:
+        """Every torque this module commands: slew limited against the last one (the
+        first of the run passes as it is), and the end of a grasp hold noted."""
+        if res is None:
+            return None
+        res.tau, res.slew_limited = self.slew.limit(res.tau)
+        if res.mode != GRASP_HOLD and self.grasp_holds and self.grasp_holds[-1]["to_s"] is None:
+            self.grasp_holds[-1]["to_s"] = self.run_time(self.last_state_ns)
+            self._grasp_target = None
+        return res
+
+    @property
+    def slew_limited_steps(self) -> int:
+        return self.slew.limited_steps
+
+    def can_hold_grasp(self) -> bool:
+        """In the group, grasping, and with an F_s to carry its share with."""
+        return self.control_mode in (COOPERATIVE, LEAVING) and self.grasped and self._plausible_command is not None
+
+    def _coordinator_silent(self, q, v, reason: str) -> StepResult:
+        """The coordinator's output stopped: the grasp hold for an arm that carries the
+        object, the joint hold for any other."""
+        if self.can_hold_grasp():
+            res = self._grasp_hold(reason)
+            if res is not None:
+                return res
+        return self._hold(q, v, reason)
+
+    def _grasp_hold(self, reason: str) -> StepResult | None:
+        """(44) with ψ = −K_p e − K_v ė about the contact frame's pose where the hold
+        began and F_s = the last one received: the arm keeps its grasp where it was and
+        its share of the object's weight. None if that torque is not usable here."""
+        t = self.run_time(self.last_state_ns)
+        if self._grasp_target is None:
+            X = self.model.tool_pose
+            self._grasp_target = SE3Trajectory([t], [X.translation.copy()], [X.rotation.copy()]).sample(t)
+            self._grasp_f_s = self._plausible_command[1].copy()
+            self.grasp_holds.append({"from_s": t, "to_s": None, "steps": 0, "reason": reason})
+        psi = resolved_acceleration(self.model, self._grasp_target, self.grasp_hold_kp, self.grasp_hold_kv)
+        tau, tau_m = arm_torques(self.model, psi, self._grasp_f_s, self.posture)
+        if not np.all(np.isfinite(tau)) or torque_plausible(tau, self.model.torque_limits, self.torque_factor):
+            return None
+        self.grasp_holds[-1]["steps"] += 1
+        self.hold_steps[reason] = self.hold_steps.get(reason, 0) + 1
+        self.tau_m = tau_m
+        self.mode = GRASP_HOLD
+        return StepResult(tau, GRASP_HOLD, reason)
+
     def _hold(self, q, v, reason: str) -> StepResult:
         if self.mode != HOLD:
             self.q_hold = q.copy()
@@ -358,3 +449,16 @@ class ArmModuleCore:
         """alpha of (32) for the 6 wrench directions of the grasp frame (world
         axes, N and N*m), from the torque left after tau_im at the last step."""
         return capacity_alpha(self.model.J, self.tau_m, self.model.torque_limits)
+
+
+def arm_module_counters(core: ArmModuleCore) -> dict:
+    """What the report gives of an arm module (coord_eval.report.fault_figures): the
+    steps its slew limit cut and its grasp holds (the last one's span and reason)."""
+    holds = core.grasp_holds
+    last = dict(holds[-1]) if holds else None
+    return {
+        "slew_limited_steps": core.slew_limited_steps,
+        "grasp_holds": len(holds),
+        "grasp_hold_steps": sum(g["steps"] for g in holds),
+        "grasp_hold_last": last,
+    }

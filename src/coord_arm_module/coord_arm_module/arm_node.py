@@ -4,6 +4,10 @@ Run one per arm, named arm_module_<arm> in the cell's namespace (parameter `arm`
 names it in the scenario). On each <arm>/joint_states it publishes
 <arm>/contact_state, then the effort command from the coordinator's
 <arm>/command (psi and F_s in one message). Parameters: docs/interfaces.md.
+
+It watches the coordinator's liveliness on <arm>/command (coord_ros.command_liveliness):
+in lockstep it waits for the coordinator's output as long as the coordinator is
+alive, and holds the grasp once it is lost (docs/safety.md).
 """
 
 from __future__ import annotations
@@ -20,8 +24,9 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
 from coord_arm_module.health import arm_module_health
 from coord_common.cell import initial_joint_positions
-from coord_common.modes import HOLD
+from coord_common.modes import GRASP_HOLD, HOLD
 from coord_ros.cdr import CdrError, JointStateDecoder, encode_float64_array
+from coord_ros.command_liveliness import PublisherLiveliness
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -31,6 +36,7 @@ from coord_ros.params import (
     NodeParameters,
     Param,
     declare_parameters,
+    nonnegative,
     positive,
     settle,
 )
@@ -72,7 +78,14 @@ PARAMETERS = NodeParameters(
         ),
         TIMING,
         Param("stale_after_s", "double", 0.05, "realtime: coordinator output older than this is stale", positive),
-        Param("command_timeout_s", "double", 0.2, "lockstep: wall time to wait for the coordinator's output", positive),
+        Param(
+            "command_timeout_s",
+            "double",
+            0.0,
+            "lockstep: a wall-clock backstop on the wait for the coordinator's output, then the grasp hold; 0: none "
+            "(the wait ends when the coordinator is lost: DDS liveliness, or its publisher leaving the graph)",
+            nonnegative,
+        ),
         settle(0.2),
         RECORD_DIR,
         DIAGNOSTIC_PERIOD,
@@ -115,6 +128,10 @@ class ArmModuleNode(Node):
         # Who may speak (docs/safety.md): one driver, one coordinator.
         self._js_speakers = TopicSpeakers(self, js_sub)
         self._command_speakers = TopicSpeakers(self, self.command_sub)
+        # Is the coordinator alive (lockstep waits for it while it is)?
+        self.coordinator = PublisherLiveliness(
+            self, JointState, topic(a, "command"), self._on_coordinator_lost, self._on_coordinator_alive
+        )
         self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
         self._contact = contact_state_encoder()
         self._pending_since = None
@@ -136,7 +153,9 @@ class ArmModuleNode(Node):
         self.create_timer(0.01, self._poll, clock=steady_clock())  # wall time: runs before any /clock
         self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, from the core's counters
             self,
-            lambda: arm_module_health(self.core, self.rejections.by_topic, self.cmd_pub is not None, self._states),
+            lambda: arm_module_health(
+                self.core, self.rejections.by_topic, self.cmd_pub is not None, self._states, self.coordinator.alive
+            ),
             a,
             lambda: self.core.last_state_ns,
             rec,
@@ -145,14 +164,31 @@ class ArmModuleNode(Node):
     # ------------------------------------------------------------------ start and timeouts
     def _poll(self) -> None:
         now = time.monotonic()
+        self.coordinator.poll()
         if self.cmd_pub is None:
             ready = self.command_sub.get_publisher_count() >= 1 and self.contact_pub.get_subscription_count() >= 1
             if self.gate.update(ready, now):
                 self.cmd_pub = self.create_publisher(Float64MultiArray, self.command_topic, CONTROL_QOS)
                 self.get_logger().info("coordinator present: commanding")
             return
-        if self.core.pending is not None and self._pending_since and now - self._pending_since > self.timeout:
+        if (
+            self.timeout > 0
+            and self.core.pending is not None
+            and self._pending_since
+            and now - self._pending_since > self.timeout
+        ):
             self._send(self.core.on_timeout())
+
+    def _on_coordinator_lost(self, how: str) -> None:
+        hold = "holding the grasp" if self.core.can_hold_grasp() else "holding the joints"
+        self.get_logger().error(f"coordinator lost ({how}): {hold} until its commands return")
+        if self.core.lockstep:
+            self._send(self.core.on_coordinator_lost())
+
+    def _on_coordinator_alive(self) -> None:
+        if self.coordinator.lost_count:
+            self.get_logger().info("coordinator alive again: waiting for its commands")
+        self.core.on_coordinator_alive()
 
     # ------------------------------------------------------------------ modes
     def _publish_mode(self) -> None:
@@ -251,7 +287,7 @@ class ArmModuleNode(Node):
             self.rejections.reject(f"{self.arm}/command", res.rejected, "the last plausible command used")
         if res.mode != self._last_mode:
             text = f"mode {res.mode}" + (f": {res.reason}" if res.reason else "")
-            if res.mode == HOLD:
+            if res.mode in (HOLD, GRASP_HOLD):
                 self.get_logger().warning(text)
             else:
                 self.get_logger().info(text)
@@ -262,6 +298,8 @@ class ArmModuleNode(Node):
 
 
     def destroy_node(self):
+        # The final counters, in the recording: the report takes the slew and hold counts from them.
+        self.diag_updater.update(publish=self.context.ok())
         self.rec.close()
         return super().destroy_node()
 

@@ -25,7 +25,7 @@ import traceback
 
 import numpy as np
 
-from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
+from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult, arm_module_counters
 from coord_bringup.sequence import Sequence
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, Scenario
@@ -226,6 +226,7 @@ class DirectGraph:
             "missed_steps": self.missed_steps,
             "rejected_commands": 0,
             "command_age_steps": self.driver.summary(),
+            "arm_modules": {a: arm_module_counters(core) for a, core in self.arms.items()},
             **self.cell.actuation_summary(),
             "wall_time_s": wall_s,
             "cycle_median_us": float(np.median(cyc) * 1e6),

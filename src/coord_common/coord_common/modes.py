@@ -2,7 +2,9 @@
 
 An arm module's control mode: `independent` (46), `joining` (still (46) until
 the coordinator's first command), `cooperative` (44), `leaving` ((44) while its
-share ramps to zero). `hold` names the safe fallback law, not a mode.
+share ramps to zero). `hold` names the safe fallback law (joint PD), not a mode, and
+`grasp_hold` the fallback of an arm that carries the object when the coordinator
+stops: (44) about the grasp pose where it began, with the last F_s.
 The coordinator's view of an arm in the group: out, joining, cooperative, leaving.
 """
 
@@ -13,6 +15,7 @@ INDEPENDENT = "independent"
 JOINING = "joining"
 LEAVING = "leaving"
 HOLD = "hold"
+GRASP_HOLD = "grasp_hold"
 OUT = "out"
 
 ARM_MODES = (INDEPENDENT, JOINING, COOPERATIVE, LEAVING)

@@ -25,6 +25,7 @@ from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_coordinator.health import coordinator_health, group_levels
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder
+from coord_ros.command_liveliness import COMMAND_PUB_QOS
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -116,7 +117,7 @@ class CoordinatorNode(Node):
         self._command = command_encoder()
         self._contact_decoder = {}
         for a in self.names:
-            self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
+            self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), COMMAND_PUB_QOS)
             self._contact_decoder[a] = JointStateDecoder()
         # Who may speak (docs/safety.md): each arm's own module, one gripper per arm.
         self._speakers: dict[str, TopicSpeakers] = {}

@@ -111,6 +111,7 @@ def evaluate_run(
         "/sequencer/events": "events",
         "/object/joint_states_truth": "joints",
         "/coordinator/object_estimate": "estimate",
+        "/diagnostics": "diagnostics",  # the arm modules' counters (their last status: slew cuts, grasp holds)
     }
     junctions = scenario.object.tree.junction_names
     for j in junctions:
@@ -129,6 +130,7 @@ def evaluate_run(
     sensed: dict[int, dict[str, np.ndarray]] = {}  # each stamp's junction wrenches, until all have come
     m = len(junctions)
     switches, events, modes = [], [], {}
+    arm_status: dict[str, dict[str, str]] = {}  # each arm module's newest /diagnostics values
     last_stamp = None
     present = bag_topics(merged.bag_dir)
     # A bag recorded before the junction sensors existed: evaluate it without them.
@@ -170,6 +172,12 @@ def evaluate_run(
                 switches.append({"time": stamp * 1e-9, "arm": arm, "from": before, "to": msg.data})
         elif kind == "events":
             events.extend(_events(msg))
+        elif kind == "diagnostics":
+            for st in msg.status:
+                if st.name.endswith(": arm module"):
+                    kv = {v.key: v.value for v in st.values}
+                    if kv.get("arm") in names:
+                        arm_status[kv["arm"]] = kv
         elif kind == "joints":
             _, _, _, q, v, _ = object_decoders[kind].decode(msg)
             ev.add_object_joints(stamp, q, v)
@@ -191,11 +199,38 @@ def evaluate_run(
         "complete": not merged.incomplete,
         "cut": [r.describe() for r in merged.incomplete],
     }
-    report = build_report(
-        scenario, ev, runner, _sim_stats(out_dir, ev), switches, events, recording, failures=failures or ()
-    )
+    sim = _sim_stats(out_dir, ev)
+    sim["arm_modules"] = {a: _arm_counters(kv) for a, kv in arm_status.items()}
+    report = build_report(scenario, ev, runner, sim, switches, events, recording, failures=failures or ())
     write_outputs(out_dir, ev.log, report, scenario)
     return report
+
+
+def _arm_counters(kv: dict[str, str]) -> dict:
+    """An arm module's /diagnostics values as coord_arm_module.arm_module.arm_module_counters gives them."""
+
+    def num(key: str, kind=int):
+        v = kv.get(key)
+        try:
+            return kind(v) if v not in (None, "none") else None
+        except ValueError:
+            return None
+
+    holds = num("grasp_holds")
+    last = None
+    if holds:
+        last = {
+            "from_s": num("grasp_hold_last_from_s", float),
+            "to_s": num("grasp_hold_last_to_s", float),
+            "steps": num("grasp_hold_last_steps"),
+            "reason": kv.get("grasp_hold_last_reason"),
+        }
+    return {
+        "slew_limited_steps": num("slew_limited_steps"),
+        "grasp_holds": holds,
+        "grasp_hold_steps": num("grasp_hold_steps"),
+        "grasp_hold_last": last,
+    }
 
 
 def _stamp_map(bag_dir: str, arms: list[str]) -> StampMap:

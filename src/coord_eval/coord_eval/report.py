@@ -373,6 +373,36 @@ def switch_metrics(log: RunLog, switches: list[dict], window_s: float, settle_s:
     }
 
 
+def fault_figures(scenario: Scenario, sim: dict) -> dict:
+    """The torque slew limit and what it cut, per arm, in the bridge (as the driver: what
+    it applied) and in each arm module (what it commanded); and each arm module's grasp
+    holds (the coordinator's commands stopped). `sim["arm_modules"]`: per arm
+    {slew_limited_steps, grasp_holds, grasp_hold_steps, grasp_hold_last}, None where
+    unknown (an arm module that left no counters)."""
+    names = scenario.arm_names
+    ages = sim.get("command_age_steps") or {}
+    arms = sim.get("arm_modules") or {}
+
+    def arm(a: str) -> dict:
+        return arms.get(a) or {}
+
+    return {
+        "torque_slew_Nm": scenario.fault_response.torque_slew_Nm,
+        "slew_limited_steps": {
+            "bridge": {a: (ages.get(a) or {}).get("slew_limited_steps") for a in names},
+            "arm_modules": {a: arm(a).get("slew_limited_steps") for a in names},
+        },
+        "grasp_holds": {
+            a: {
+                "holds": arm(a).get("grasp_holds"),
+                "steps": arm(a).get("grasp_hold_steps"),
+                "last": arm(a).get("grasp_hold_last"),
+            }
+            for a in names
+        },
+    }
+
+
 def build_report(
     scenario: Scenario,
     evaluator,
@@ -414,6 +444,7 @@ def build_report(
     after_start = np.isfinite(steps) & (t > 0.01)  # not the first commands, from rest
     # The largest one-step change of any joint's commanded torque over the run.
     report["max_torque_step_Nm"] = float(steps[after_start].max()) if after_start.any() else None
+    report.update(fault_figures(scenario, sim))
     if scenario.object.joint_names:
         report.update(estimate_metrics(scenario, evaluator.estimate_rows))
     if scenario.schedule:

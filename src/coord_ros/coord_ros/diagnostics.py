@@ -90,15 +90,17 @@ class NodeDiagnostics:
             health.error(f"health report failed: {type(exc).__name__}: {exc}")
         return health_to_status(health, self._fqn, self._hardware_id)
 
-    def update(self) -> DiagnosticArray:
+    def update(self, publish: bool = True) -> DiagnosticArray:
         """Publish (and record) the status now; the timer calls this, and a node may
-        force it (the bridge does when the run is done)."""
+        force it (the bridge does when the run is done; an arm module records its
+        final counters as it is destroyed, `publish` False once rclpy has shut down)."""
         msg = DiagnosticArray()
         ns = int(self._stamp_ns() or 0)
         set_stamp(msg.header.stamp, ns)
         self.last = self.status()
         msg.status = [self.last]
-        self.publisher.publish(msg)
+        if publish:
+            self.publisher.publish(msg)
         if self._rec:
             self._rec.record(self._channel, msg, ns)
         self.published += 1

@@ -11,6 +11,12 @@ and the step it acts on) is counted per arm. A robot that compensates gravity it
 (`arms.<a>.hardware.gravity_compensated`) applies the command plus g(q) at the state
 it acts on.
 
+Its last line is the torque slew limit (`fault_response.torque_slew_Nm`): whatever it
+applies, command or hold, moves each joint at most that far from the torque applied
+at its previous cycle (clipped to the actuator limits, as the cell applies it). The
+first torque of the run passes as it is; after that a switch (the hold beginning or
+ending) ramps. The steps it cut are counted per arm (`slew_limited_steps`).
+
 A real forward_command_controller has no such watchdog: it applies its last command
 until another comes (docs/hardware.md says what to configure instead).
 """
@@ -24,6 +30,7 @@ import numpy as np
 from coord_common.arm_law import hold_torque
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
+from coord_common.slew import SlewLimiter
 
 # The hold: stiff as a brake (50 rad/s, critically damped; times M), as a real robot stops on a dead controller.
 HOLD_KP, HOLD_KV = 2500.0, 100.0  # 1/s^2, 1/s
@@ -42,6 +49,10 @@ class ArmDriver:
     watchdog_trips: int = 0  # times the hold began after commands had come
     gravity_compensated: bool = False  # the robot adds g(q) to the command
     trips: list[tuple[int, int]] = field(default_factory=list)  # (step the hold began, step the last command answered)
+    slew: SlewLimiter | None = None  # the last line: |tau_k - tau_k-1| <= torque_slew_Nm per joint
+
+    def out(self, tau: np.ndarray) -> np.ndarray:
+        return tau if self.slew is None else self.slew.limit(tau)[0]
 
 
 class DriverStandIn:
@@ -56,6 +67,8 @@ class DriverStandIn:
             )
             for a in scenario.arm_names
         }
+        for d in self.arms.values():
+            d.slew = SlewLimiter(scenario.fault_response.torque_slew_Nm, d.model.torque_limits)
 
     def tripped(self, arm: str) -> bool:
         """Is the arm held by the watchdog (its commands stopped)? Lockstep does not wait for it."""
@@ -79,8 +92,8 @@ class DriverStandIn:
             d.holding = False
             d.ages[age] = d.ages.get(age, 0) + 1
             if d.gravity_compensated:  # the robot's own gravity model, at the state the command acts on
-                return d.command + d.model.gravity_torque(q), what
-            return d.command, what
+                return d.out(d.command + d.model.gravity_torque(q)), what
+            return d.out(d.command), what
         why = ""
         if not d.holding:
             d.holding = True
@@ -91,7 +104,7 @@ class DriverStandIn:
                 why = f"no command for {age} steps (watchdog {d.watchdog_steps}): holding"
         d.held_steps += 1
         d.model.update(q, v)
-        return hold_torque(d.model, d.hold_q, HOLD_KP, HOLD_KV), "hold" + (f": {why}" if why else "")
+        return d.out(hold_torque(d.model, d.hold_q, HOLD_KP, HOLD_KV)), "hold" + (f": {why}" if why else "")
 
     def summary(self) -> dict:
         """Per arm: command ages (p50, p99, max, fraction older than one step), holds."""
@@ -107,5 +120,6 @@ class DriverStandIn:
                 "held_steps": d.held_steps,
                 "watchdog_trips": d.watchdog_trips,
                 "holds": [{"from_step": k, "last_command_answered_step": j} for k, j in d.trips],
+                "slew_limited_steps": d.slew.limited_steps if d.slew is not None else 0,
             }
         return out

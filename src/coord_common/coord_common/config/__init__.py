@@ -13,6 +13,7 @@ from coord_common.config.arms import ArmSpec
 from coord_common.config.control import ControllerSpec, CoordinatorSpec, DistributionSpec, SqueezeSpec
 from coord_common.config.environment import SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
+from coord_common.config.faults import FaultResponseSpec
 from coord_common.config.hardware import ClockSpec, HardwareSpec
 from coord_common.config.modes import EventSpec, ModesSpec, TargetSpec
 from coord_common.config.objects import GraspSpec, JointSpec, ObjectSpec, ObjectTree, PartSpec, box_inertia
@@ -31,6 +32,7 @@ __all__ = [
     "CoordinatorSpec",
     "DistributionSpec",
     "EventSpec",
+    "FaultResponseSpec",
     "GraspSpec",
     "HardwareSpec",
     "JointSpec",

@@ -19,6 +19,7 @@ from coord_common.config.control import (
 )
 from coord_common.config.environment import ENVIRONMENT, SIM, SimSpec, TableSpec
 from coord_common.config.errors import ConfigError
+from coord_common.config.faults import FAULT_RESPONSE, FaultResponseSpec
 from coord_common.config.hardware import PROFILES
 from coord_common.config.modes import MODES, SCHEDULE, EventSpec, ModesSpec
 from coord_common.config.objects import OBJECT, ObjectSpec, every_part_grasped
@@ -57,6 +58,7 @@ class Scenario:
     coordinator: CoordinatorSpec = field(default_factory=CoordinatorSpec)
     input_checks: InputChecksSpec = field(default_factory=InputChecksSpec)
     verdict: VerdictSpec = field(default_factory=VerdictSpec)
+    fault_response: FaultResponseSpec = field(default_factory=FaultResponseSpec)
 
     @property
     def arm_names(self) -> list[str]:
@@ -114,6 +116,9 @@ ROOT = Section(
         "distribution": Key(DISTRIBUTION, {}, "the load distribution"),
         "modes": Key(MODES, {}, "mode switching (45)–(46), docs/modes.md"),
         "input_checks": Key(INPUT_CHECKS, {}, "bounds on the stamps and values of every input (docs/safety.md)"),
+        "fault_response": Key(
+            FAULT_RESPONSE, {}, "the torque slew limit, and the grasp hold when the coordinator stops (docs/safety.md)"
+        ),
         "environment": Key(ENVIRONMENT, {}, "static things in the cell"),
         "schedule": Key(SCHEDULE, [], "events for the sequencer, sorted by time"),
         "verdict": Key(VERDICT, {}, "when the run counts as failed: bounds on the report's figures (report `verdict`)"),
@@ -152,6 +157,7 @@ def parse_scenario(
         v["coordinator"],
         v["input_checks"],
         v["verdict"],
+        v["fault_response"],
     )
 
 

@@ -1,0 +1,92 @@
+"""Is the coordinator alive? DDS liveliness on its command topic (`<arm>/command`).
+
+The coordinator's command publishers offer AUTOMATIC liveliness with a lease of
+`COMMAND_LEASE_S` (COMMAND_PUB_QOS: CONTROL_QOS plus the lease), so a killed
+coordinator process (kill -9: no goodbye) is declared not alive one lease after its
+last assertion. An arm module watches it with a second, data-less subscription on
+the same topic that requests a finite lease (a subscription with the default QoS,
+infinite lease, gets no liveliness events); its data subscription keeps the
+control path's QoS, so a publisher without a lease (the CLI's default) still
+matches it and is still checked and reported (docs/safety.md).
+
+Besides the events, `poll()` notices the publisher leaving the graph (a node that
+exits cleanly, or is destroyed in-process: inside one process every node shares one
+DDS participant, which asserts liveliness for them all, so no event comes there).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+
+from coord_ros.ros_io import CONTROL_QOS
+
+COMMAND_LEASE_S = 0.3  # the publisher's lease: a dead coordinator is seen about this long after its last assertion
+WATCH_LEASE_S = 0.5  # the watcher's requested lease: must be >= the publisher's, or the two never match
+
+# The coordinator's <arm>/command publishers.
+COMMAND_PUB_QOS = QoSProfile(
+    history=CONTROL_QOS.history,
+    depth=CONTROL_QOS.depth,
+    reliability=CONTROL_QOS.reliability,
+    durability=CONTROL_QOS.durability,
+    liveliness=LivelinessPolicy.AUTOMATIC,
+    liveliness_lease_duration=Duration(seconds=COMMAND_LEASE_S),
+)
+# The arm module's watcher: best effort and depth 1 (it drops what it gets), a finite lease.
+COMMAND_WATCH_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    liveliness=LivelinessPolicy.AUTOMATIC,
+    liveliness_lease_duration=Duration(seconds=WATCH_LEASE_S),
+)
+
+
+class PublisherLiveliness:
+    """Watches `topic`'s publishers (msg_type) for `node`: `on_lost()` once when the last
+    alive one is lost (liveliness, or no publisher left after there was one), and
+    `on_alive()` when one is alive again. `poll()` (from a timer) checks the graph."""
+
+    def __init__(self, node, msg_type, topic: str, on_lost: Callable[[str], None], on_alive: Callable[[], None]):
+        self._on_lost, self._on_alive = on_lost, on_alive
+        self.alive = False  # a publisher has been seen alive and not lost since
+        self.seen = False
+        self.lost_count = 0
+        self.sub = node.create_subscription(
+            msg_type,
+            topic,
+            lambda _: None,
+            COMMAND_WATCH_QOS,
+            raw=True,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness),
+        )
+
+    def _on_liveliness(self, event) -> None:
+        if event.alive_count > 0:
+            self._set_alive()
+        elif self.alive:
+            how = "liveliness lost" if event.not_alive_count > 0 else "publisher gone"
+            self._set_lost(how)
+
+    def poll(self) -> None:
+        n = self.sub.get_publisher_count()
+        if n > 0 and not self.seen:
+            self._set_alive()
+        elif n == 0 and self.alive:
+            self._set_lost("publisher left the graph")
+
+    def _set_alive(self) -> None:
+        self.seen = True
+        if not self.alive:
+            self.alive = True
+            self._on_alive()
+
+    def _set_lost(self, how: str) -> None:
+        self.alive = False
+        self.lost_count += 1
+        self._on_lost(how)

@@ -1,0 +1,95 @@
+"""Issue 15 through the real graph (real nodes, real DDS, real PyBullet): the
+coordinator dies mid-carry of the two-arm transport. The arm modules stop waiting,
+hold their grasps with the last F_s, and the object stays carried; no applied torque
+steps by more than the slew limit (docs/safety.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import scenario_path
+from coord_arm_module.arm_module import COORDINATOR_LOST
+from coord_bringup.graph import run_in_process
+from coord_ros.bag import read_bag
+from coord_ros.cdr import JointStateDecoder
+
+pytestmark = pytest.mark.slow
+
+KILL_AT = 3000  # t = 3.0 s: mid-carry, the object moving sideways at about 0.15 m/s
+DURATION = 4.5
+
+
+def _object_path(bag):
+    """(step, position) of the object, every step, from the truth the bridge recorded."""
+    msgs = list(read_bag(bag, ["/object/odom_truth"]))
+    k = np.array([m.log_time_ns // 1_000_000 for m in msgs])
+    p = np.array([[m.msg.pose.pose.position.x, m.msg.pose.pose.position.y, m.msg.pose.pose.position.z] for m in msgs])
+    return k, p
+
+
+def _applied_torque_steps(bag, arm):
+    """(step, largest one-step change of any joint's applied torque), from the bridge's joint_states."""
+    dec = JointStateDecoder()
+    rows = [(m.log_time_ns // 1_000_000, dec.decode(m.msg)[5]) for m in read_bag(bag, [f"/{arm}/joint_states"], "raw")]
+    k = np.array([r[0] for r in rows])
+    tau = np.array([r[1] for r in rows])
+    return k[1:], np.max(np.abs(np.diff(tau, axis=0)), axis=1)
+
+
+def test_a_dead_coordinator_leaves_the_object_carried_by_the_grasp_holds(tmp_path, capfd):
+    killed = {}
+
+    def during(nodes, executor):
+        if not killed and nodes["sim_bridge"].k >= KILL_AT:
+            coordinator = nodes.pop("coordinator")
+            executor.remove_node(coordinator)  # it runs no more callbacks...
+            coordinator.destroy_node()  # ...and its publishers leave the graph, as a process that exits
+            killed["k"] = nodes["sim_bridge"].k
+
+    seen = {}
+    report = run_in_process(
+        scenario_path("two_arm_transport"),
+        [f"duration={DURATION}"],
+        str(tmp_path),
+        timeout_s=400,
+        during=during,
+        inspect=seen.update,
+    )
+    k_kill = killed["k"]
+    bridge = seen["sim_bridge"]
+    slew = bridge.scenario.fault_response.torque_slew_Nm
+    # Lockstep stopped waiting at once: no step was taken without every arm's command, no watchdog hold.
+    assert bridge.missed_steps == 0
+    for arm in ("left", "right"):
+        core = seen[f"arm_module_{arm}"].core
+        assert core.coordinator_alive is False
+        (hold,) = core.grasp_holds
+        assert hold["reason"] == COORDINATOR_LOST and hold["to_s"] is None
+        assert abs(hold["from_s"] - k_kill * 1e-3) < 0.02  # within a few steps of the kill
+        assert hold["steps"] >= (DURATION * 1000 - k_kill) - 20
+        assert bridge.driver.summary()[arm]["watchdog_trips"] == 0
+        assert report["grasp_holds"][arm]["holds"] == 1
+        assert report["grasp_holds"][arm]["last"]["reason"] == COORDINATOR_LOST
+    err = capfd.readouterr().err
+    assert err.count("coordinator lost") >= 2 and "holding the grasp" in err
+    # The object: carried where it was when the coordinator died.
+    bag = tmp_path / "bag"
+    k, p = _object_path(bag)
+    at_kill = p[k == k_kill][0]
+    after = k >= k_kill
+    dev = np.linalg.norm(p[after] - at_kill, axis=1)
+    sag = at_kill[2] - p[after, 2].min()
+    end = np.linalg.norm(p[-1] - at_kill)
+    print(f"\nkill at step {k_kill}: max deviation {dev.max() * 1e3:.2f} mm, sag {sag * 1e3:.2f} mm, "
+          f"end {end * 1e3:.2f} mm from where it was")
+    # No torque step above the slew limit, before or after the kill (the first torque of the run aside).
+    for arm in ("left", "right"):
+        ks, steps = _applied_torque_steps(bag, arm)
+        i = int(np.argmax(steps[ks > 1]))
+        print(f"{arm}: largest applied torque step {steps[ks > 1].max():.3f} N*m at step {ks[ks > 1][i]}; "
+              f"after the kill {steps[ks > k_kill].max():.3f} N*m; "
+              f"slew-limited steps: arm module {report['slew_limited_steps']['arm_modules'][arm]}, "
+              f"bridge {report['slew_limited_steps']['bridge'][arm]}")
+        assert steps[ks > 1].max() <= slew + 1e-9
+    assert dev.max() < 0.010, dev.max()
