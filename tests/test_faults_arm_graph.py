@@ -5,6 +5,12 @@ steps by more than the slew limit (docs/safety.md)."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
@@ -81,15 +87,85 @@ def test_a_dead_coordinator_leaves_the_object_carried_by_the_grasp_holds(tmp_pat
     dev = np.linalg.norm(p[after] - at_kill, axis=1)
     sag = at_kill[2] - p[after, 2].min()
     end = np.linalg.norm(p[-1] - at_kill)
-    print(f"\nkill at step {k_kill}: max deviation {dev.max() * 1e3:.2f} mm, sag {sag * 1e3:.2f} mm, "
-          f"end {end * 1e3:.2f} mm from where it was")
+    print(
+        f"\nkill at step {k_kill}: max deviation {dev.max() * 1e3:.2f} mm, sag {sag * 1e3:.2f} mm, "
+        f"end {end * 1e3:.2f} mm from where it was"
+    )
     # No torque step above the slew limit, before or after the kill (the first torque of the run aside).
     for arm in ("left", "right"):
         ks, steps = _applied_torque_steps(bag, arm)
         i = int(np.argmax(steps[ks > 1]))
-        print(f"{arm}: largest applied torque step {steps[ks > 1].max():.3f} N*m at step {ks[ks > 1][i]}; "
-              f"after the kill {steps[ks > k_kill].max():.3f} N*m; "
-              f"slew-limited steps: arm module {report['slew_limited_steps']['arm_modules'][arm]}, "
-              f"bridge {report['slew_limited_steps']['bridge'][arm]}")
+        print(
+            f"{arm}: largest applied torque step {steps[ks > 1].max():.3f} N*m at step {ks[ks > 1][i]}; "
+            f"after the kill {steps[ks > k_kill].max():.3f} N*m; "
+            f"slew-limited steps: arm module {report['slew_limited_steps']['arm_modules'][arm]}, "
+            f"bridge {report['slew_limited_steps']['bridge'][arm]}"
+        )
         assert steps[ks > 1].max() <= slew + 1e-9
     assert dev.max() < 0.010, dev.max()
+
+
+def test_a_coordinator_killed_with_sigkill_is_seen_by_liveliness_and_the_grasps_are_held(tmp_path):
+    """The coordinator in a process of its own, killed with SIGKILL mid-carry: no goodbye
+    reaches the graph, its publisher stays in the graph view; the arm modules learn of it
+    from DDS liveliness (lease 0.3 s), stop waiting, and hold their grasps."""
+    from coord_bringup.graph import node_parameters, write_params
+
+    scenario = scenario_path("two_arm_transport")
+    overrides = [f"duration={DURATION}"]
+    path = tmp_path / "coordinator_params.yaml"
+    write_params(str(path), node_parameters(scenario, overrides, str(tmp_path), "lockstep"))
+    with open(tmp_path / "coordinator.log", "w") as log:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "coord_coordinator.coordinator_node", "--ros-args", "--params-file", str(path)],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+    killed, lost = {}, {}
+
+    def during(nodes, executor):
+        if not killed:
+            for arm in ("left", "right"):  # note when each arm module hears of the loss (wall time)
+                w = nodes[f"arm_module_{arm}"].coordinator
+                if not hasattr(w, "_test_wrapped"):
+                    w._test_wrapped, inner = True, w._on_lost
+
+                    def noted(how, arm=arm, inner=inner):
+                        lost.setdefault(arm, (time.monotonic(), how))
+                        inner(how)
+
+                    w._on_lost = noted
+            if nodes["sim_bridge"].k >= KILL_AT:
+                os.kill(proc.pid, signal.SIGKILL)
+                killed["k"], killed["t"] = nodes["sim_bridge"].k, time.monotonic()
+
+    seen = {}
+    try:
+        report = run_in_process(
+            scenario,
+            overrides,
+            str(tmp_path),
+            timeout_s=400,
+            during=during,
+            inspect=seen.update,
+            external=("coordinator",),
+        )
+    finally:
+        proc.kill()
+        proc.wait()
+    for arm in ("left", "right"):
+        t, how = lost[arm]
+        print(f"\n{arm}: coordinator lost ({how}) {t - killed['t']:.3f} s after SIGKILL")
+        assert how == "liveliness lost" and 0.1 < t - killed["t"] < 2.0
+        (hold,) = seen[f"arm_module_{arm}"].core.grasp_holds
+        assert hold["reason"] == COORDINATOR_LOST and hold["to_s"] is None
+        assert report["grasp_holds"][arm]["holds"] == 1
+    k, p = _object_path(tmp_path / "bag")
+    at_kill = p[k == killed["k"]][0]
+    dev = np.linalg.norm(p[k >= killed["k"]] - at_kill, axis=1)
+    missed = seen["sim_bridge"].missed_steps
+    print(f"max deviation after the kill {dev.max() * 1e3:.2f} mm; bridge missed steps {missed}")
+    assert dev.max() < 0.010
+    for arm in ("left", "right"):
+        ks, steps = _applied_torque_steps(tmp_path / "bag", arm)
+        assert steps[ks > 1].max() <= seen["sim_bridge"].scenario.fault_response.torque_slew_Nm + 1e-9

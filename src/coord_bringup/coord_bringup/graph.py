@@ -133,6 +133,7 @@ def run_in_process(
     during: Callable[[dict, object], None] | None = None,
     namespace: str = "",
     probes: Callable[[object], list] | None = None,
+    external: tuple[str, ...] = (),
 ) -> dict | None:
     """Run the whole graph in this process and return its report (evaluated from the
     nodes' recordings, as after a multi-process run; None without `record`).
@@ -142,7 +143,9 @@ def run_in_process(
     given, is called with the nodes and the executor between callbacks while the graph
     runs (a test that stops a node mid-run removes it from the executor).
     `namespace`: the cell namespace (namespace_ros_args). `probes(context)`, if given,
-    returns more nodes (a test's) to spin with the graph, created before it."""
+    returns more nodes (a test's) to spin with the graph, created before it.
+    `external`: nodes (coordinator, arm_module_<arm>, sequencer) the caller runs in
+    processes of their own (a test that kills one with SIGKILL); not created here."""
     import rclpy
     from rclpy.parameter import Parameter
 
@@ -171,12 +174,13 @@ def run_in_process(
         kw = {"context": context}
         if probes is not None:
             extra_nodes = list(probes(context))
-        nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
+        if "coordinator" not in external:
+            nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
         for key in params:
             name = key.rsplit("/", 1)[-1]
-            if name.startswith("arm_module_"):
+            if name.startswith("arm_module_") and name not in external:
                 nodes[name] = ArmModuleNode(name, parameter_overrides=overrides_of(name), **kw)
-        if "/**/sequencer" in params:
+        if "/**/sequencer" in params and "sequencer" not in external:
             nodes["sequencer"] = SequencerNode(parameter_overrides=overrides_of("sequencer"), **kw)
         bridge = nodes["sim_bridge"] = SimBridgeNode(parameter_overrides=overrides_of("sim_bridge"), **kw)
         executor = make_executor(context)

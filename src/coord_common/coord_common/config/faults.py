@@ -29,7 +29,9 @@ class FaultResponseSpec:
         init_default=True,
     )
     grasp_hold_kv: float = key(
-        Number("1/s", nonneg=True), 40.0, "the grasp hold's K_v (critically damped with the default K_p)",
+        Number("1/s", nonneg=True),
+        40.0,
+        "the grasp hold's K_v (critically damped with the default K_p)",
         init_default=True,
     )
 
