@@ -10,8 +10,16 @@ control path's QoS, so a publisher without a lease (the CLI's default) still
 matches it and is still checked and reported (docs/safety.md).
 
 Besides the events, `poll()` notices the publisher leaving the graph (a node that
-exits cleanly, or is destroyed in-process: inside one process every node shares one
-DDS participant, which asserts liveliness for them all, so no event comes there).
+exits cleanly, or is destroyed in-process).
+
+Inside one process (the in-process runner: every node in one context, one DDS
+participant) the events do not mean what they mean between processes: seen here
+(rmw_fastrtps_cpp, Jazzy), a publisher of the same participant that is alive but has
+not written for a lease (a coordinator waiting for a dead arm's state) is reported
+"not alive". So a loss reported while a publisher of our own participant is on the
+topic (its endpoint GID starts with the same 12-byte participant prefix) is ignored;
+there the graph (`poll()`) tells a node that is gone, and a process cannot be killed
+without us.
 """
 
 from __future__ import annotations
@@ -53,7 +61,9 @@ class PublisherLiveliness:
     `on_alive()` when one is alive again. `poll()` (from a timer) checks the graph."""
 
     def __init__(self, node, msg_type, topic: str, on_lost: Callable[[str], None], on_alive: Callable[[], None]):
+        self._node = node
         self._on_lost, self._on_alive = on_lost, on_alive
+        self.ignored_local_losses = 0  # "not alive" events for a publisher of our own participant
         self.alive = False  # a publisher has been seen alive and not lost since
         self.seen = False
         self.lost_count = 0
@@ -70,8 +80,21 @@ class PublisherLiveliness:
         if event.alive_count > 0:
             self._set_alive()
         elif self.alive:
+            if self._publisher_in_this_participant():
+                self.ignored_local_losses += 1
+                return
             how = "liveliness lost" if event.not_alive_count > 0 else "publisher gone"
             self._set_lost(how)
+
+    def _publisher_in_this_participant(self) -> bool:
+        """Is a publisher of the topic in our own DDS participant (this process's context)?"""
+        topic, node = self.sub.topic_name, self._node
+        mine = [
+            bytes(i.endpoint_gid)[:12]
+            for i in node.get_subscriptions_info_by_topic(topic)
+            if i.node_name == node.get_name() and i.node_namespace == node.get_namespace()
+        ]
+        return bool(mine) and any(bytes(i.endpoint_gid)[:12] in mine for i in node.get_publishers_info_by_topic(topic))
 
     def poll(self) -> None:
         n = self.sub.get_publisher_count()
