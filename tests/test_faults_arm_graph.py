@@ -48,10 +48,12 @@ def test_a_dead_coordinator_leaves_the_object_carried_by_the_grasp_holds(tmp_pat
 
     def during(nodes, executor):
         if not killed and nodes["sim_bridge"].k >= KILL_AT:
-            coordinator = nodes.pop("coordinator")
-            executor.remove_node(coordinator)  # it runs no more callbacks...
-            coordinator.destroy_node()  # ...and its publishers leave the graph, as a process that exits
-            killed["k"] = nodes["sim_bridge"].k
+            killed["node"] = nodes.pop("coordinator")
+            executor.remove_node(killed["node"])  # it runs no more callbacks...
+            killed["k"], killed["t"] = nodes["sim_bridge"].k, time.monotonic()
+        elif "node" in killed and time.monotonic() > killed["t"] + 0.1:
+            # ...and, once the events it had queued are gone, its publishers leave the graph (a process that exits)
+            killed.pop("node").destroy_node()
 
     seen = {}
     report = run_in_process(
