@@ -192,3 +192,17 @@ def test_the_bridge_limits_what_it_applies_hold_included(transport):
     driver.on_command("left", g, 50)
     tau, what = driver.torque("left", 51, q, v)  # commands again: ramped from the hold's torque too
     assert what.startswith("command") and np.max(np.abs(tau - prev)) <= 1.0 + 1e-12
+
+
+# ---------------------------------------------------------------------- the report
+def test_the_report_counts_cut_steps_and_holds_per_arm(transport):
+    from coord_bringup.direct_run import run
+
+    _, report = run(transport, duration=0.3)
+    assert report["torque_slew_Nm"] == 1.0
+    assert report["slew_limited_steps"] == {"bridge": {"left": 0, "right": 0}, "arm_modules": {"left": 0, "right": 0}}
+    assert report["grasp_holds"]["left"] == {"holds": 0, "steps": 0, "last": None}
+    tight = load_scenario(scenario_path("two_arm_transport"), ["fault_response.torque_slew_Nm=0.005"])
+    _, report = run(tight, duration=0.3)
+    assert report["max_torque_step_Nm"] <= 0.005 + 1e-9
+    assert all(n > 0 for n in report["slew_limited_steps"]["arm_modules"].values())
