@@ -171,3 +171,41 @@ def test_a_coordinator_killed_with_sigkill_is_seen_by_liveliness_and_the_grasps_
     for arm in ("left", "right"):
         ks, steps = _applied_torque_steps(tmp_path / "bag", arm)
         assert steps[ks > 1].max() <= seen["sim_bridge"].scenario.fault_response.torque_slew_Nm + 1e-9
+
+
+def test_a_busy_coordinator_is_waited_for_in_lockstep(tmp_path):
+    """A coordinator that stops for a second (a busy machine), then goes on: lockstep
+    waits for it instead of expiring the wait (before: 0.2 s, then the joint hold), so
+    the run is the undisturbed run, bit for bit."""
+    stall = {}
+
+    def during(nodes, executor):
+        if not stall and nodes["sim_bridge"].k >= 1000:
+            executor.remove_node(nodes["coordinator"])  # it runs nothing for a while
+            stall["t"], stall["k"] = time.monotonic(), nodes["sim_bridge"].k
+        elif stall.get("t") and time.monotonic() > stall["t"] + 1.0:
+            executor.add_node(nodes["coordinator"])
+            stall["t"] = None
+            stall["stepped"] = nodes["sim_bridge"].k - stall["k"]
+
+    seen = {}
+    extra = {"sim_bridge": {"command_timeout_s": 5.0}}  # the bridge's own lockstep timeout out of the way
+    overrides = ["duration=1.5"]
+    run_in_process(
+        scenario_path("two_arm_transport"),
+        overrides,
+        str(tmp_path / "stalled"),
+        extra=extra,
+        during=during,
+        inspect=seen.update,
+        timeout_s=300,
+    )
+    assert stall["stepped"] <= 2  # the graph waited (a step may already have been under way)
+    for arm in ("left", "right"):
+        core = seen[f"arm_module_{arm}"].core
+        assert core.hold_steps == {} and core.grasp_holds == [] and core.coordinator_alive
+    assert seen["sim_bridge"].missed_steps == 0
+    run_in_process(scenario_path("two_arm_transport"), overrides, str(tmp_path / "plain"), extra=extra, timeout_s=300)
+    a = np.loadtxt(tmp_path / "stalled" / "timeseries.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(tmp_path / "plain" / "timeseries.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(a, b)
