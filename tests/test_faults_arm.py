@@ -43,6 +43,12 @@ def test_the_limiter_passes_the_first_torque_and_bounds_every_later_step():
     np.testing.assert_allclose(out, small + 10.0)
     with pytest.raises(ValueError):
         SlewLimiter(0.0)
+    # A cut step is never past the bound in floating point (what the report measures).
+    s = SlewLimiter(1.0)
+    rng = np.random.default_rng(1)
+    last, _ = s.limit(rng.normal(0.0, 50.0, 1000))
+    out, _ = s.limit(last + rng.choice([-5.0, 5.0], 1000))
+    assert np.max(np.abs(out - last)) <= 1.0
 
 
 def test_with_actuator_limits_the_steps_are_those_of_what_is_applied():

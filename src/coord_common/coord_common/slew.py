@@ -42,6 +42,10 @@ class SlewLimiter:
             out = tau  # untouched when within the bound: bit for bit what came in
             if limited:
                 out = np.where(over, last + np.sign(d) * self.max_step, tau)
+                # Rounded, last + L can lie an ulp beyond L from last: step it back (the report measures out - last).
+                past = np.abs(out - last) > self.max_step
+                if past.any():
+                    out = np.where(past, np.nextafter(out, last), out)
                 self.limited_steps += 1
                 self.largest_cut = max(self.largest_cut, float(np.max(np.abs(out - tau))))
         self.last = out if self.limits is None else np.clip(out, -self.limits, self.limits)
