@@ -209,3 +209,45 @@ def test_a_busy_coordinator_is_waited_for_in_lockstep(tmp_path):
     a = np.loadtxt(tmp_path / "stalled" / "timeseries.csv", delimiter=",", skiprows=1)
     b = np.loadtxt(tmp_path / "plain" / "timeseries.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(a, b)
+
+
+def test_in_realtime_a_dead_coordinators_stale_commands_end_in_the_grasp_hold(tmp_path):
+    """Realtime: the arm modules notice the silence after `stale_after_s` (0.05 s), having
+    applied the last command meanwhile, then hold their grasps: the object comes to rest
+    and stays carried, and no applied torque steps by more than the slew limit."""
+    from coord_arm_module.arm_module import STALE
+
+    killed = {}
+
+    def during(nodes, executor):
+        if not killed and nodes["sim_bridge"].k >= KILL_AT:
+            killed["node"] = nodes.pop("coordinator")
+            executor.remove_node(killed["node"])
+            killed["k"], killed["t"] = nodes["sim_bridge"].k, time.monotonic()
+        elif "node" in killed and time.monotonic() > killed["t"] + 0.1:
+            killed.pop("node").destroy_node()
+
+    seen = {}
+    report = run_in_process(
+        scenario_path("two_arm_transport"),
+        [f"duration={DURATION}"],
+        str(tmp_path),
+        timing="realtime",
+        timeout_s=300,
+        during=during,
+        inspect=seen.update,
+    )
+    for arm in ("left", "right"):
+        hold = seen[f"arm_module_{arm}"].core.grasp_holds[-1]  # a loaded machine may have stalled before
+        assert hold["reason"] == STALE and hold["to_s"] is None
+        assert 0.0 <= hold["from_s"] - killed["k"] * 1e-3 < 0.2
+        assert report["grasp_holds"][arm]["last"]["reason"] == STALE
+    k, p = _object_path(tmp_path / "bag")
+    at_kill = p[np.argmin(np.abs(k - killed["k"]))]
+    dev = np.linalg.norm(p[k >= killed["k"]] - at_kill, axis=1)
+    print(f"\nrealtime: max deviation after the kill {dev.max() * 1e3:.2f} mm, at the end {dev[-1] * 1e3:.2f} mm")
+    assert dev.max() < 0.030  # 12.1 mm measured: 0.05 s on the last commands, then the stop
+    slew = seen["sim_bridge"].scenario.fault_response.torque_slew_Nm
+    for arm in ("left", "right"):
+        ks, steps = _applied_torque_steps(tmp_path / "bag", arm)
+        assert steps[ks > 1].max() <= slew + 1e-9
