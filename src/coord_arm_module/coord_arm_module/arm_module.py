@@ -421,15 +421,19 @@ class ArmModuleCore:
         began and F_s = the last one received: the arm keeps its grasp where it was and
         its share of the object's weight. None if that torque is not usable here."""
         t = self.run_time(self.last_state_ns)
-        if self._grasp_target is None:
+        began = self._grasp_target is None
+        if began:
             X = self.model.tool_pose
             self._grasp_target = SE3Trajectory([t], [X.translation.copy()], [X.rotation.copy()]).sample(t)
             self._grasp_f_s = self._plausible_command[1].copy()
-            self.grasp_holds.append({"from_s": t, "to_s": None, "steps": 0, "reason": reason})
         psi = resolved_acceleration(self.model, self._grasp_target, self.grasp_hold_kp, self.grasp_hold_kv)
         tau, tau_m = arm_torques(self.model, psi, self._grasp_f_s, self.posture)
         if not np.all(np.isfinite(tau)) or torque_plausible(tau, self.model.torque_limits, self.torque_factor):
+            if began:
+                self._grasp_target = None
             return None
+        if began:
+            self.grasp_holds.append({"from_s": t, "to_s": None, "steps": 0, "reason": reason})
         self.grasp_holds[-1]["steps"] += 1
         self.hold_steps[reason] = self.hold_steps.get(reason, 0) + 1
         self.tau_m = tau_m
