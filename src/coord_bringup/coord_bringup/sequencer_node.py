@@ -62,6 +62,8 @@ class SequencerNode(Node):
         self._clock0 = clock_origin_ns(scn)
         self.create_subscription(Clock, "/clock", self._on_clock, CONTROL_QOS)
         self._clock_ns: int | None = None
+        self._deferred: list = []  # due events waiting for their arm's previous call
+        self._pending: dict[str, bool] = {}  # arm -> a service call of its is unanswered
         self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz
             self, lambda: sequencer_health(self.seq, self._clock_ns is not None), scn.name, lambda: self._clock_ns, rec
         )
@@ -72,26 +74,43 @@ class SequencerNode(Node):
         if self._clock0 is None:
             self._clock0 = ns
         t = seconds(ns - self._clock0)
-        for ev in self.seq.due(t):
-            out = self.seq.record(t, ev)
-            if ev.action == "target":
-                if self.target_pub[ev.arm].get_subscription_count() < 1:
-                    self._done(out, False, f"no subscriber on /{ev.arm}/tool_target: target not sent")
-                    continue
-                m = PoseStamped()
-                set_stamp(m.header.stamp, ns)
-                m.header.frame_id = WORLD_FRAME
-                pose_to_msg(self.seq.target_of(ev), m.pose)
-                self.target_pub[ev.arm].publish(m)
-                self.rec.record(self._rec_target[ev.arm], m)
-                self._done(out, True, "target sent")
+        # An arm's service calls go one at a time, in order: a request waits for the arm's
+        # previous one to be answered (a loaded machine answers a grasp late, and the join
+        # that follows it must not overtake it).
+        self._deferred.extend(self.seq.due(t))
+        waiting = []
+        for ev in self._deferred:
+            if (ev.action != "target" and self._pending.get(ev.arm)) or any(w.arm == ev.arm for w in waiting):
+                waiting.append(ev)
                 continue
-            cli = (self.grasp_cli if ev.action == "grasp" else self.coop_cli)[ev.arm]
-            if not cli.service_is_ready():
-                self._done(out, False, f"service {cli.srv_name} not available")
-                continue
-            future = cli.call_async(SetBool.Request(data=bool(ev.value)))
-            future.add_done_callback(lambda f, out=out: self._done(out, f.result().success, f.result().message))
+            self._issue(ev, t, ns)
+        self._deferred = waiting
+
+    def _issue(self, ev, t: float, ns: int) -> None:
+        out = self.seq.record(t, ev)
+        if ev.action == "target":
+            if self.target_pub[ev.arm].get_subscription_count() < 1:
+                self._done(out, False, f"no subscriber on /{ev.arm}/tool_target: target not sent")
+                return
+            m = PoseStamped()
+            set_stamp(m.header.stamp, ns)
+            m.header.frame_id = WORLD_FRAME
+            pose_to_msg(self.seq.target_of(ev), m.pose)
+            self.target_pub[ev.arm].publish(m)
+            self.rec.record(self._rec_target[ev.arm], m)
+            self._done(out, True, "target sent")
+            return
+        cli = (self.grasp_cli if ev.action == "grasp" else self.coop_cli)[ev.arm]
+        if not cli.service_is_ready():
+            self._done(out, False, f"service {cli.srv_name} not available")
+            return
+        self._pending[ev.arm] = True
+        future = cli.call_async(SetBool.Request(data=bool(ev.value)))
+        future.add_done_callback(lambda f, out=out: self._answered(out, f))
+
+    def _answered(self, out: Outcome, future) -> None:
+        self._pending[out.arm] = False
+        self._done(out, future.result().success, future.result().message)
 
     def _done(self, out: Outcome, success: bool, message: str) -> None:
         out.success, out.message = bool(success), message
