@@ -255,10 +255,7 @@ class PyBulletCell:
     def link_poses(self, arm: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """World pose (position, quaternion x y z w) of each URDF link frame of an arm,
         its fixed base link included (PyBullet's base pose is the base's CoM frame, so
-        that one comes from the scenario), for /tf. The link states the last step left:
-        recomputing the kinematics here would change the cached transforms the wrench
-        readout uses in their last bits, and the graph would no longer compute what the
-        direct runner (no /tf) computes."""
+        that one comes from the scenario), for /tf."""
         c, a = self.client, self.arms[arm]
         body = a["body"]
         if "link_names" not in a:  # once: link indices and names, the base link's
@@ -270,7 +267,7 @@ class PyBulletCell:
                 (base.translation.copy(), matrix_to_quat_xyzw(base.rotation)),
             )
         names = a["link_names"]
-        states = p.getLinkStates(body, list(range(len(names))), computeForwardKinematics=False, physicsClientId=c)
+        states = p.getLinkStates(body, list(range(len(names))), computeForwardKinematics=True, physicsClientId=c)
         poses = dict([a["base_link"]])
         for name, ls in zip(names, states):
             poses[name] = (np.asarray(ls[4]), np.asarray(ls[5]))
