@@ -174,7 +174,11 @@ def bridge():
     rclpy.init(context=ctx)
     node = SimBridgeNode(
         context=ctx,
-        parameter_overrides=[Parameter("scenario_file", value=SCENARIO), Parameter("command_timeout_s", value=0.05)],
+        parameter_overrides=[
+            Parameter("scenario_file", value=SCENARIO),
+            Parameter("command_timeout_s", value=0.05),
+            Parameter("lockstep_wait_limit_s", value=0.1),  # the probe's publishers count as present
+        ],
     )
     probe = rclpy.create_node("probe", context=ctx)
     ex = make_executor(ctx)
@@ -240,7 +244,8 @@ def test_bridge_rejects_bad_commands_and_keeps_the_last_safe_one(bridge):
     spin_for(ex, 0.3)
     assert node.rejections.by_topic == {"left/effort_controller/commands": 4}
     np.testing.assert_array_equal(node.driver.arms["left"].command, good)
-    assert node.missed_steps >= 1  # no arm module: the timeout steps on
+    assert node.missed_steps >= 1  # no arm module answers: the wait limit steps on
+    assert node.long_waits >= 1
     assert states and states[-1].name == node.joint_names["left"]
 
 
@@ -358,6 +363,10 @@ def test_two_cells_side_by_side_on_one_domain(in_process_run, tmp_path):
         np.testing.assert_array_equal(np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1), ref)
         topics = bag_topics(out / "bag")
         assert f"{ns}/clock" in topics and "/clock" not in topics
-        assert all(t.startswith(ns + "/") for t in topics if t != "/diagnostics"), sorted(topics)
+        # /diagnostics is shared by convention; /tf and /tf_static are recorded only, absolute as
+        # a 3D viewer replaying the bag expects them.
+        assert all(t.startswith(ns + "/") for t in topics if t not in ("/diagnostics", "/tf", "/tf_static")), sorted(
+            topics
+        )
         names = {st.name.split(":")[0] for m in read_bag(out / "bag", ["/diagnostics"]) for st in m.msg.status}
         assert names == {f"{ns}/{n}" for n in ("sim_bridge", "coordinator", "arm_module_left", "arm_module_right")}

@@ -407,6 +407,7 @@ def build_report(
             "joint_torque_rms_Nm": sim.get("joint_torque_rms_Nm"),
             "joint_torque_peak_fraction": sim.get("joint_torque_peak_fraction"),
             "command_age_steps": sim.get("command_age_steps"),
+            "long_waits": sim.get("long_waits"),
         },
     )
     steps = evaluator.log.arrays()["torque_step"]

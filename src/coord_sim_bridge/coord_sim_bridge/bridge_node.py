@@ -80,7 +80,16 @@ PARAMETERS = NodeParameters(
             "command_timeout_s",
             "double",
             0.5,
-            "lockstep: wall time to wait for every arm's command (then the step is counted missed)",
+            "lockstep: wall time to wait for an arm's command whose arm module is gone from the graph "
+            "(then the step is counted missed and taken with the last); a present one is waited for",
+            positive,
+        ),
+        Param(
+            "lockstep_wait_limit_s",
+            "double",
+            60.0,
+            "lockstep: the longest wall time to wait for a present arm module's command (a stalled or "
+            "busy one; DDS notices a killed process after its participant lease, about 20 s)",
             positive,
         ),
         Param(
@@ -140,6 +149,8 @@ class SimBridgeNode(Node):
         self.scenario = scn = p.scenario
         self.timing = p.timing
         self.command_timeout = p.command_timeout_s
+        self.wait_limit = p.lockstep_wait_limit_s
+        self.long_waits = 0  # lockstep steps whose commands took longer than command_timeout_s
         watchdog = p.watchdog_steps
         self.publish_truth = p.publish_truth
         self._truth_every = max(1, int(round(p.truth_period_s / scn.dt)))
@@ -237,6 +248,7 @@ class SimBridgeNode(Node):
         self._clock_msg = Clock()
 
         self.missed_steps = 0
+        self._waiting_step = -1
         self.rejections = Rejections(self.get_logger())
         self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, and once more when done
             self,
@@ -296,6 +308,20 @@ class SimBridgeNode(Node):
             return
         if self.timing == "lockstep" and not self.done and now - self._t_pub > self.command_timeout:
             missing = sorted(set(self.names) - self.received)
+            # Wait on the data, not on the wall clock: a busy machine only delays a present
+            # arm module; step on without it once it is gone from the graph (or stalls too long).
+            present = [a for a in missing if self.cmd_sub[a].get_publisher_count() >= 1]
+            waited = now - self._t_pub
+            if present and waited < self.wait_limit:
+                if self._waiting_step != self.k:
+                    self._waiting_step = self.k
+                    self.long_waits += 1
+                if self._throttle("waiting"):
+                    self.get_logger().warning(
+                        f"step {self.k}: waiting {waited:.1f} s for the command of {present} "
+                        f"(present; lockstep_wait_limit_s {self.wait_limit:g})"
+                    )
+                return
             self.missed_steps += 1
             n = self._throttle("missed")
             if n:
@@ -399,7 +425,6 @@ class SimBridgeNode(Node):
                 if live and j not in self.sensed_junctions:
                     self.junction_pub[j].publish(msg)
         rec.record(self._rec_clock, self._clock_msg, ns)
-        self.scene.step(self.k, ns)
         X, tw = self.cell.object_state()
         odom_fill(self._odom, ns, "object", X, tw)
         set_stamp(self._wrench.header.stamp, ns)
@@ -417,6 +442,9 @@ class SimBridgeNode(Node):
             rec.record(self._rec_wrench[a], self._wrench)
             if live:
                 self.wrench_pub[a].publish(self._wrench)
+        # /tf last: its forward kinematics refreshes PyBullet's cached link frames, and the
+        # grasp wrench's moment is read in the frames of the step's solve (the cache before).
+        self.scene.step(self.k, ns)
 
     def _actuate(self) -> None:
         """The torques for the step from state k: each arm's newest command, or a hold;
@@ -490,6 +518,7 @@ class SimBridgeNode(Node):
         return {
             "steps": self.k,
             "missed_steps": self.missed_steps,
+            "long_waits": self.long_waits,
             "rejected_commands": self.rejections.total,
             "command_age_steps": self.driver.summary(),
             "drivers": {a: self.scenario.arms[a].hardware.profile for a in self.names},
