@@ -38,6 +38,7 @@ from coord_ros.peers import PeerGate, TopicSpeakers, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
+    CONTACT_STATE_QOS,
     CONTROL_QOS,
     STATE_QOS,
     STATE_SUB_QOS,
@@ -98,7 +99,7 @@ class ArmModuleNode(Node):
         a = self.arm
         self.command_topic = topic(a, scn.arms[a].hardware.command_topic)  # the driver's effort controller
         self.rejections = Rejections(self.get_logger())
-        self.contact_pub = self.create_publisher(JointState, topic(a, "contact_state"), CONTROL_QOS)
+        self.contact_pub = self.create_publisher(JointState, topic(a, "contact_state"), CONTACT_STATE_QOS)
         self.cmd_pub = None  # created once the coordinator is seen: the bridge waits for it
         # Capacities alpha (32) at a low rate: force along / moment about world x, y, z (N, N*m).
         self.capacity_pub = self.create_publisher(WrenchStamped, topic(a, "capacity"), CONTROL_QOS)

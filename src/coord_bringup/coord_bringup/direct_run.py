@@ -29,7 +29,7 @@ from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, 
 from coord_bringup.sequence import Sequence
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, Scenario
-from coord_common.modes import OUT
+from coord_common.modes import IN_GROUP
 from coord_common.object_model import state_to_world
 from coord_common.scenario_checks import load_checked_scenario
 from coord_common.se3 import wire_roundtrip
@@ -113,7 +113,7 @@ class DirectGraph:
             return results
         self._group_version = group.version
         status = group.group_status()
-        self.evaluator.add_group(group.stamp, tuple(a for a in self.names if status[a]["status"] != OUT))
+        self.evaluator.add_group(group.stamp, tuple(a for a in self.names if status[a]["status"] in IN_GROUP))
         for a, st in status.items():
             res = self.arms[a].on_group(GroupNotice(group.stamp, st["status"], st["can_leave"], st["note"]))
             self._publish_mode(a)

@@ -3,7 +3,8 @@
 An arm module's control mode: `independent` (46), `joining` (still (46) until
 the coordinator's first command), `cooperative` (44), `leaving` ((44) while its
 share ramps to zero). `hold` names the safe fallback law, not a mode.
-The coordinator's view of an arm in the group: out, joining, cooperative, leaving.
+The coordinator's view of an arm in the group: out, joining, cooperative, leaving,
+and `lost` (out: its arm module stopped answering, docs/modes.md "A lost arm").
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ JOINING = "joining"
 LEAVING = "leaving"
 HOLD = "hold"
 OUT = "out"
+LOST = "lost"  # out of the group: its arm module is gone (liveliness lost, or its stamps stale)
 
 ARM_MODES = (INDEPENDENT, JOINING, COOPERATIVE, LEAVING)
-GROUP_STATUSES = (OUT, JOINING, COOPERATIVE, LEAVING)
+GROUP_STATUSES = (OUT, JOINING, COOPERATIVE, LEAVING, LOST)
+IN_GROUP = (JOINING, COOPERATIVE, LEAVING)  # the statuses of a member
 START_MODES = (COOPERATIVE, INDEPENDENT)

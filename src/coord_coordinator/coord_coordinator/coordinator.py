@@ -6,6 +6,13 @@ tolerance, as drivers are never in step); for each step that is due (every
 (group.py), estimates the object state (estimation.py) and computes psi_i and
 F_s,i with the group's law, weights and load split (distributors.py). Each arm's
 command carries that arm's own stamp of the step.
+
+A lost arm (its module gone: its contact_state's liveliness lost, or its newest
+stamp lagging the other members' by more than `lost_after_steps`) is dropped from
+the group at once and no longer waited for. If the rest can carry the load (the
+leave check's capacity test), they carry on along the path; if not, the path is
+held where it is (coord_common.path_clock) and every remaining arm stays in
+(docs/modes.md, "A lost arm").
 """
 
 from __future__ import annotations
@@ -16,7 +23,9 @@ import pinocchio as pin
 from coord_common.config import Scenario
 from coord_common.distribution import capacity_weights, weighted_pinv
 from coord_common.input_checks import ContactStateBounds, StampGuard
+from coord_common.modes import COOPERATIVE, LOST
 from coord_common.object_model import ObjectModel
+from coord_common.path_clock import PathClock
 from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator_law import (
     CoordinatorLaw,
@@ -32,11 +41,12 @@ from coord_coordinator.sync import StepSync
 
 LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
+RESUME_RAMP_S = 1.0  # a held path resumes from rest, its rate rising to 1 over this (PathClock.resume)
 JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
 
 class CoordinatorCore:
-    def __init__(self, scenario: Scenario, state_source: str = "contact_odom"):
+    def __init__(self, scenario: Scenario, state_source: str = "contact_odom", lost_after_steps: int = 0):
         self.scenario = scenario
         self.all_arms = scenario.arm_names
         tree = scenario.object.tree
@@ -61,7 +71,9 @@ class CoordinatorCore:
         self._base_P_of: dict[tuple[str, ...], np.ndarray] = {}  # P of each group before ramps
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
         self._last_accel: tuple[tuple[str, ...], np.ndarray] | None = None  # (group, a) commanded last
-        self._last_t = 0.0  # trajectory time of the last step computed
+        self._last_t = 0.0  # path time of the last step computed (the run's time while the path runs)
+        self._last_run_t = 0.0  # the run's time of the last step computed
+        self.path = PathClock()  # the path's own time: held when the remaining arms cannot carry on
         self._leave_flags_version, self._leave_flags_t = -1, 0.0
         self.last_estimate: tuple[int, np.ndarray, np.ndarray] | None = None  # (stamp, x, xd) of the last step
         self.clock = StepClock(scenario.dt)
@@ -77,6 +89,17 @@ class CoordinatorCore:
         self.contact_stamps = {a: StampGuard(self.clock.dt_ns, scenario.input_checks) for a in self.all_arms}
         self.contact_bounds = {a: ContactStateBounds(scenario, a) for a in self.all_arms}
         self.rejected_contacts: dict[str, int] = {}  # implausible contact states, replaced by a prediction
+        # Lost arms (docs/modes.md): liveliness per arm's contact_state (None: not heard of yet),
+        # the arms reported gone and not yet dropped, and what was done, for the node to log.
+        if lost_after_steps < 0:
+            raise ValueError("lost_after_steps must be >= 0 (0: off)")
+        self.lost_after_steps = lost_after_steps
+        self._lost_after_ns = int(lost_after_steps * self.clock.dt_ns)
+        self.alive: dict[str, bool | None] = {a: None for a in self.all_arms}
+        self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
+        self.lost: dict[str, dict] = {}  # arm -> {time, why, outcome} of its last loss
+        self.fault_log: list[str] = []  # lines for the node to log (and drain)
+        self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
         self.input_rejections: list[tuple[str, str]] = []  # (topic, why), for the node to log and drain
         # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
         # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
@@ -132,6 +155,24 @@ class CoordinatorCore:
         return self.group.leave_check(arm)
 
     def _leave_check(self, arm: str, rest: list[str]) -> tuple[bool, str]:
+        """The capacity check (_capacity_check), then: out but still attached, the arm
+        holds its pose until released, so the path must be at rest meanwhile."""
+        ok, note = self._capacity_check(arm, rest)
+        if not ok:
+            return ok, note
+        # Out but still attached, the arm holds its pose until released: leave at rest.
+        t = self._last_t
+        times, _, moving = self._path_loads
+        until = t + self.scenario.modes.transition_s + self.leave_at_rest_s
+        if np.any(moving[(times >= t - LEAVE_CHECK_PERIOD_S) & (times <= until)]):
+            return False, (
+                f"the object moves on its path before t = {until:.2f} s (the ramp, modes.transition_s, "
+                "and modes.leave_at_rest_s to release): out of the group but still attached, "
+                f"{arm} would hold its pose against it"
+            )
+        return True, note
+
+    def _capacity_check(self, arm: str, rest: list[str]) -> tuple[bool, str]:
         """The load of holding the object where it is, and of following the rest of the
         path (M_o a_d + N_o, sampled every LEAVE_CHECK_PERIOD_S), is split over the rest
         with their P; each arm's capacity use sum_d |F_d| / alpha_d (a bound on its joint
@@ -154,7 +195,7 @@ class CoordinatorCore:
         P = self._base_P_of.get(tuple(rest), law.P)
         q, v = self._last_state
         m.update(q, np.zeros_like(v))
-        times, path, moving = self._path_loads
+        times, path, _ = self._path_loads
         ahead = times >= self._last_t - 1e-9
         # Columns: the static load where it is (gravity), then the rest of the path.
         loads = np.column_stack([m.nonlinear_effects(), path[ahead].T])
@@ -169,15 +210,6 @@ class CoordinatorCore:
                 f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} "
                 f"(limit {self.leave_max:.0%})"
             )
-        # Out but still attached, the arm holds its pose until released: leave at rest.
-        t = self._last_t
-        until = t + self.scenario.modes.transition_s + self.leave_at_rest_s
-        if np.any(moving[(times >= t - LEAVE_CHECK_PERIOD_S) & (times <= until)]):
-            return False, (
-                f"the object moves on its path before t = {until:.2f} s (the ramp, modes.transition_s, "
-                "and modes.leave_at_rest_s to release): out of the group but still attached, "
-                f"{arm} would hold its pose against it"
-            )
         return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
     # ------------------------------------------------------------------ inputs
@@ -185,8 +217,96 @@ class CoordinatorCore:
         self.group.on_mode(arm, mode)
 
     def request_cooperative(self, arm: str, cooperative: bool) -> tuple[bool, str]:
-        """`<arm>/set_cooperative`: (accepted, why), applied at the next stamp (docs/modes.md)."""
+        """`<arm>/set_cooperative`: (accepted, why), applied at the next stamp (docs/modes.md).
+        A lost arm may ask to join again once it is back (live, and its stamps fresh)."""
+        if cooperative and arm in self.all_arms and self.group.status[arm] == LOST:
+            why = self._not_back(arm)
+            if why:
+                return False, f"{arm}: refused: lost, and {why}"
         return self.group.request(arm, cooperative)
+
+    # ------------------------------------------------------------------ lost arms
+    def on_liveliness(self, arm: str, alive: bool) -> None:
+        """Whether `<arm>/contact_state` has a live publisher (DDS liveliness). A loss is
+        acted on at the next contact state of any arm (the run goes on: at the end of a
+        run, when every node stops, nothing is changed)."""
+        if arm not in self.all_arms:
+            raise ValueError(f"unknown arm {arm!r}")
+        was = self.alive[arm]
+        self.alive[arm] = bool(alive)
+        if alive:
+            self._gone.pop(arm, None)
+        elif was:
+            self._gone[arm] = "its contact_state publisher lost liveliness (the arm module's process is gone)"
+
+    def _not_back(self, arm: str) -> str:
+        """Why a lost arm is not back yet ('' when it is)."""
+        if self.alive[arm] is False:
+            return "its contact_state publisher has not regained liveliness"
+        members = [a for a in self.group.members if a != arm]
+        if arm not in self.sync.newest:
+            return "no contact state from it yet"
+        if self._lost_after_ns and members:
+            lag = self.sync.lag_ns([*members, arm]).get(arm, 0)
+            if lag > self._lost_after_ns:
+                return f"its newest contact state lags the group's by {lag / self.clock.dt_ns:.0f} steps"
+        if self.sync.newest[arm] <= self.lost.get(arm, {}).get("stamp", -1):
+            return "no contact state from it since it was lost"
+        return ""
+
+    def _check_lost(self) -> None:
+        """Drop the arms reported gone, and the members whose stamps stopped."""
+        members = self.group.members
+        gone = {a: why for a, why in self._gone.items() if self.group.status[a] != LOST}
+        if self._lost_after_ns and len(members) >= 2:
+            for a, lag in self.sync.lag_ns(members).items():
+                if lag > self._lost_after_ns and a not in gone:
+                    gone[a] = (
+                        f"its newest contact state lags the other members' by {lag / self.clock.dt_ns:.0f} steps "
+                        f"(lost_after_steps {self.lost_after_steps})"
+                    )
+        for a, why in gone.items():
+            self._lose(a, why)
+
+    def _lose(self, arm: str, why: str) -> None:
+        """Drop `arm` from the group now; carry on without it if the rest can, else hold."""
+        self._gone.pop(arm, None)
+        ns = self.last_stamp if self.last_stamp is not None else self.sync.newest.get(arm, 0)
+        changed = self.group.lose(arm, ns, why)
+        self.sync.forget(arm)
+        t = self._last_run_t
+        record = {"time": t, "stamp": self.sync.newest.get(arm, -1), "why": why}
+        self.lost[arm] = record
+        if not changed:
+            record["outcome"] = "it was not in the group"
+            self.fault_log.append(f"{arm} lost at t = {t:.3f} s: {why}; it was not in the group")
+            return
+        self._select()
+        rest = self.group.members
+        if not rest:
+            outcome = "no arm is left in the group: nothing is commanded"
+        elif self.law is None:
+            outcome = f"the remaining arms hold no arm on part {', '.join(self.parts_without_arm(rest))}: no command"
+        else:
+            ok, note = self._capacity_check(arm, rest)
+            attached = self.group.grasped[arm] and self._path_moves_ahead()
+            if ok and not attached:
+                outcome = f"{', '.join(rest)} {'carries' if len(rest) == 1 else 'carry'} on along the path: {note}"
+            else:
+                if ok:  # the lost arm, still attached, is held by its driver: the path would drag it
+                    note = (
+                        f"{arm} still grasps the object and its driver holds it where it is: following the path "
+                        f"would drag it; the path resumes when {arm}'s gripper opens ({note})"
+                    )
+                tau = self.path.hold(t) if self.path.mode != "hold" else self.path.at(t)[0]
+                self._held_for = (arm, ok)
+                outcome = (
+                    f"holding the object where it is (the path stopped at t = {tau:.3f} s), "
+                    f"{', '.join(rest)} {'stays' if len(rest) == 1 else 'stay'} in the group: {note}"
+                )
+                self.group.hold(f"holding: the path stopped at t = {tau:.3f} s, {arm} lost: {note}")
+        record["outcome"] = outcome
+        self.fault_log.append(f"{arm} lost at t = {t:.3f} s: {why}; dropped from the group: {outcome}")
 
     def on_grasp_state(self, arm: str, grasped: bool) -> None:
         self.group.on_grasp_state(arm, grasped)
@@ -268,7 +388,36 @@ class CoordinatorCore:
             self.sync.add(arm, ns, (X, twist), needed=arm in needed)
         except ValueError as exc:
             raise ValueError(f"{arm}: contact state {exc}") from None
+        if self._gone or self._lost_after_ns:
+            self._check_lost()
         return self._maybe_compute()
+
+    def _path_moves_ahead(self) -> bool:
+        """Does the path move anywhere after the path time of the last step?"""
+        times, _, moving = self._path_loads
+        return bool(np.any(moving[times >= self._last_t - LEAVE_CHECK_PERIOD_S]))
+
+    def _maybe_resume(self, t: float) -> None:
+        """A path held for a lost arm resumes (from rest, over RESUME_RAMP_S) once that arm
+        has joined again and is cooperative, or, when the rest could carry on without it,
+        once its gripper has let go."""
+        arm, on_release = self._held_for
+        if self.group.status[arm] == COOPERATIVE:
+            why = f"{arm} is back in the group"
+        elif on_release and not self.group.grasped[arm]:
+            ok, note = self._capacity_check(arm, self.group.members)
+            if not ok:
+                return
+            why = f"{arm} let go of the object ({note})"
+        else:
+            return
+        self._held_for = None
+        self.path.resume(t, RESUME_RAMP_S)
+        self.group.hold("")
+        self.fault_log.append(
+            f"the path resumes at t = {t:.3f} s from t = {self.path.at(t)[0]:.3f} s of the path "
+            f"(at full rate {RESUME_RAMP_S:g} s later): {why}"
+        )
 
     # ------------------------------------------------------------------ a step
     def _sources(self) -> list[str]:
@@ -307,9 +456,18 @@ class CoordinatorCore:
         # Trajectory time: from the start of the run, in the reference arm's stamps
         # (only differences of stamps are used: they may start anywhere).
         t = seconds(ns - self.sync.origin[ref])
-        self._last_t = t
+        self._last_run_t = self._last_t = t
+        rate = None
+        if self._held_for is not None:
+            self._maybe_resume(t)
+        running = self.path.running
+        if not running:  # the path's own time (held, or resuming): x_d = X(tau)
+            self._last_t = self.path.at(t)[0]
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
+        if not running:
+            t, r, rdot = self.path.at(t)
+            rate = (r, rdot)
         self.correct_junctions(ns, step)
         distribute = self.split.distributor(members, self.law)
         out = self.law.compute(
@@ -322,6 +480,7 @@ class CoordinatorCore:
             pair_scales=scales,
             junction_offsets=self.junction_correction if self.measured else None,
             relieve_junctions=self.split.relieves_junctions,
+            rate=rate,
         )
         self._last_accel = (tuple(members), out.accel)
         # The group's can_leave flags (advisory: a request is judged afresh), after the

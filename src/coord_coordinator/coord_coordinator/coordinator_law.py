@@ -41,7 +41,14 @@ from coord_common.object_model import (
     state_from_world,
 )
 from coord_common.se3 import rotation_log
-from coord_common.trajectory import JointTrajectory, SE3Trajectory, joint_trajectory_of, pose_error
+from coord_common.trajectory import (
+    JointSample,
+    JointTrajectory,
+    PoseSample,
+    SE3Trajectory,
+    joint_trajectory_of,
+    pose_error,
+)
 
 # (G, P, f, psi, F_Ic) -> F with G F = f: a split of f other than G_P^+ f.
 Distributor = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -119,17 +126,23 @@ class CoordinatorLaw:
         self._squeeze_units: list[np.ndarray] = []  # per junction squeeze: F_Ic of 1 N (in null(G)), this step
         self.junction_targets: np.ndarray | None = None  # this step's wrench each junction should carry
 
-    def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray):
-        """a (root axes, then the joints) and the error e, ed (world axes, then the joints) at time t."""
+    def desired_acceleration(self, t: float, q: np.ndarray, v: np.ndarray, rate: tuple[float, float] | None = None):
+        """a (root axes, then the joints) and the error e, ed (world axes, then the joints) at time t.
+        `rate` = (r, rdot): t is the path's own time tau (coord_common.path_clock), running at
+        r = dtau/dt, so x_d = X(tau), xd_d = X'(tau) r, xdd_d = X''(tau) r^2 + X'(tau) rdot."""
         p, R = root_pose(q)
         vel, omega = root_world_velocity(R, v)
         d = self.trajectory.sample(t)
+        if rate is not None:
+            d = _time_scaled(d, *rate)
         e, ed = pose_error(p, R, vel, omega, d)
         acc_w = np.concatenate([d.acceleration, d.angular_acceleration]) - self.kv * ed - self.kp * e
         a = root_acceleration_from_world(R, v, acc_w[:3], acc_w[3:])
         if self.joint_trajectory is None:
             return a, e, ed
         dj = self.joint_trajectory.sample(t)
+        if rate is not None:
+            dj = _time_scaled(dj, *rate)
         ej, edj = q[7:] - dj.position, v[6:] - dj.velocity
         aj = dj.acceleration - self.joint_kv * edj - self.joint_kp * ej
         return np.concatenate([a, aj]), np.concatenate([e, ej]), np.concatenate([ed, edj])
@@ -230,6 +243,7 @@ class CoordinatorLaw:
         pair_scales: np.ndarray | None = None,
         junction_offsets: np.ndarray | None = None,
         relieve_junctions: bool = False,
+        rate: tuple[float, float] | None = None,
     ) -> CoordinatorOutput:
         """psi and F_s at time t. `P` replaces the configured weights for this step
         (capacity weights, or a share ramp); `distribute` replaces G_P^+ f (41) by
@@ -238,10 +252,11 @@ class CoordinatorLaw:
         squeezes of arms joining or leaving; `junction_offsets` adds to each junction
         squeeze's size (the measured mode's correction); `relieve_junctions`: the
         split (`distribute`) itself makes each junction carry its squeeze, so the
-        model mode need not correct F_Ic."""
+        model mode need not correct F_Ic; `rate`: t is the path's time, running at that
+        rate (desired_acceleration; None: the run's time, the path as planned)."""
         m = self.model
         m.update(q, v)
-        a, e, ed = self.desired_acceleration(t, q, v)
+        a, e, ed = self.desired_acceleration(t, q, v, rate)
         G = m.grasp_map()
         psi = G.T @ a + m.grasp_drift()
         jm = self.junctions
@@ -301,6 +316,20 @@ class CoordinatorLaw:
             sizes[model] += change
         out.junction_wrenches = W
         out.junction_squeeze = sizes
+
+
+def _time_scaled(d, r: float, rdot: float):
+    """A path sample at tau, as the path run at rate r = dtau/dt (and rdot) gives it."""
+    if isinstance(d, JointSample):
+        return JointSample(d.position, d.velocity * r, d.acceleration * (r * r) + d.velocity * rdot)
+    return PoseSample(
+        d.position,
+        d.rotation,
+        d.velocity * r,
+        d.angular_velocity * r,
+        d.acceleration * (r * r) + d.velocity * rdot,
+        d.angular_acceleration * (r * r) + d.angular_velocity * rdot,
+    )
 
 
 def peak_inertial_force(trajectory: SE3Trajectory, mass: float, dt: float) -> float:

@@ -3,23 +3,30 @@
 Subscribes each arm's <arm>/contact_state (and object/odom when state_source =
 object_odom); publishes <arm>/command (psi_i and F_s,i in one message) with that
 arm's own stamp of the state they were computed from, the group, and decimated
-diagnostics. Parameters: docs/interfaces.md.
+diagnostics. An arm whose contact_state loses liveliness, or whose stamps stop
+(`lost_after_steps`), is lost (docs/modes.md); when the driver's /clock and every
+contact state stop for `driver_lost_s`, the node exits. Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from std_srvs.srv import SetBool
 
 from coord_common.hardware import JointMap
+from coord_common.modes import LOST
 from coord_common.object_model import state_to_world
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
@@ -34,21 +41,23 @@ from coord_ros.params import (
     NodeParameters,
     Param,
     declare_parameters,
+    nonnegative,
     one_of,
     positive,
 )
-from coord_ros.peers import TopicSpeakers
+from coord_ros.peers import DriverWatch, TopicSpeakers, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     JUNCTION_PREDICTION,
+    NEWEST_QOS,
     OBJECT_ESTIMATE,
     STATE_QOS,
     STATE_SUB_QOS,
     WORLD_FRAME,
     command_encoder,
-    control_sub_qos,
+    contact_sub_qos,
     decode_contact_state,
     group_to_msg,
     junction_prediction_names,
@@ -61,6 +70,8 @@ from coord_ros.ros_io import (
     topic,
     vec6_to_msg,
 )
+
+LOST_AFTER_STEPS = {"lockstep": 5, "realtime": 250}  # lost_after_steps = -1, by timing
 
 PARAMETERS = NodeParameters(
     node="coordinator",
@@ -89,6 +100,23 @@ PARAMETERS = NodeParameters(
             "period of the decimated diagnostics (coordinator/error)",
             positive,
         ),
+        Param(
+            "lost_after_steps",
+            "integer",
+            -1,
+            "a member whose newest contact state lags another member's by more than this many steps is lost "
+            "(docs/modes.md); -1: 5 in lockstep (the bridge waits for every arm, so a lag means a dead module), "
+            "250 in realtime; 0: off (liveliness alone)",
+            lambda v, _: None if v >= -1 else "must be >= -1",
+        ),
+        Param(
+            "driver_lost_s",
+            "double",
+            3.0,
+            "once the run has started, exit (code 0, one log line) when neither the driver's /clock nor any "
+            "contact state has come for this long (wall time, s); 0: wait forever, saying so every 10 s",
+            nonnegative,
+        ),
         DIAGNOSTIC_PERIOD,
     ),
     example="--ros-args -p scenario_file:=two_arm_transport",
@@ -103,11 +131,15 @@ class CoordinatorNode(Node):
         p = declare_parameters(self, PARAMETERS)
         scn = p.scenario
         source = p.state_source
-        self.core = CoordinatorCore(scn, source)
+        lost_after = p.lost_after_steps
+        if lost_after < 0:
+            lost_after = LOST_AFTER_STEPS[p.timing]
+        self.core = CoordinatorCore(scn, source, lost_after)
         self.rec = NodeRecording(self, p.record_dir)
         self._rec_group = self.rec.channel("coordinator/group", DiagnosticArray, STATE_QOS)
         self.names = self.core.all_arms
         self._log = Throttle(1.0)
+        self._log_slow = Throttle(10.0)
         self.rejections = Rejections(self.get_logger())
         self._diag_every = max(1, int(round(p.diagnostics_period_s / scn.dt)))
         self._computed = 0
@@ -125,8 +157,9 @@ class CoordinatorNode(Node):
                 JointState,
                 topic(a, "contact_state"),
                 lambda m, a=a: self._on_contact(a, m),
-                control_sub_qos(p.timing),  # realtime: the newest only
+                contact_sub_qos(p.timing),  # realtime: the newest only; with the liveliness lease
                 raw=True,
+                event_callbacks=SubscriptionEventCallbacks(liveliness=lambda info, a=a: self._on_liveliness(a, info)),
             )
             self._speakers[topic(a, "contact_state")] = TopicSpeakers(self, sub)
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
@@ -197,6 +230,11 @@ class CoordinatorNode(Node):
             lambda: self.core.last_stamp,
             rec,
         )
+        # The driver: its /clock (the bridge's, a cell's), or the contact states its joint states cause.
+        self.finished = Future()  # done when the driver is lost: the node's main returns
+        self.driver = DriverWatch(p.driver_lost_s)
+        self.create_subscription(Clock, "/clock", self._on_clock, NEWEST_QOS, raw=True)
+        self.create_timer(0.1, self._watch_driver, clock=steady_clock())
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
     def _spoken_by_owner(self, name: str, consequence: str = "") -> bool:
@@ -216,7 +254,42 @@ class CoordinatorNode(Node):
             return
         self._publish(out)
 
+    def _on_clock(self, _data: bytes) -> None:
+        self.driver.last = time.monotonic()
+
+    def _watch_driver(self) -> None:
+        if self.finished.done():
+            return
+        silent = self.driver.silence()
+        if self.driver.lost():
+            self.get_logger().error(
+                f"driver lost: no /clock and no contact state for {silent:.1f} s (driver_lost_s "
+                f"{self.driver.lost_s:g}) after the last step at t = {seconds(self.core.last_stamp or 0):.3f} s: "
+                "exiting"
+            )
+            self.finished.set_result(True)
+        elif self.driver.lost_s == 0.0 and silent > 10.0 and self._log_slow("driver_wait"):
+            self.get_logger().warning(f"no /clock and no contact state for {silent:.0f} s: waiting (driver_lost_s 0)")
+
+    def _on_liveliness(self, arm: str, info) -> None:
+        """DDS liveliness of the arm module's contact_state publisher (coord_ros.ros_io.CONTACT_STATE_QOS)."""
+        was, alive = self.core.alive[arm], info.alive_count > 0
+        self.core.on_liveliness(arm, alive)
+        if was and not alive:
+            self.get_logger().warning(f"{arm}/contact_state: liveliness lost (no live publisher)")
+        elif was is False and alive:
+            lost = self.core.group.status[arm] == LOST
+            self.get_logger().info(
+                f"{arm}/contact_state: liveliness regained" + (" (lost: it may ask to join again)" if lost else "")
+            )
+
+    def _drain_faults(self) -> None:
+        for line in self.core.fault_log:
+            self.get_logger().error(line)
+        self.core.fault_log.clear()
+
     def _on_contact(self, arm: str, data: bytes) -> None:
+        self.driver.last = time.monotonic()
         if not self._spoken_by_owner(topic(arm, "contact_state")):
             return
         try:
@@ -228,6 +301,8 @@ class CoordinatorNode(Node):
             for what, why in self.core.input_rejections:
                 self.rejections.reject(what, why, "the step used its state predicted from the last plausible one")
             self.core.input_rejections.clear()
+            if self.core.fault_log:
+                self._drain_faults()
         dropped = self.core.sync.dropped
         if sum(dropped.values()) > self._dropped:
             self._log_dropped(dropped)
@@ -370,7 +445,7 @@ class CoordinatorNode(Node):
 def main(argv: list[str] | None = None) -> int:
     from coord_ros.node_main import spin_node
 
-    return spin_node(CoordinatorNode, argv)
+    return spin_node(CoordinatorNode, argv, until=lambda node: node.finished)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,9 @@ of P divided by a smooth s(t) from ~0 to 1); a leaving arm's share is ramped
 down the same way and the arm is dropped once it carries nothing. A group
 formed from no arm takes the object's load up (f and F_Ic times s(t)) from
 whatever supported it before. An arm that stops grasping, or switches out
-without a ramp, is dropped at once. Whether an arm may leave is judged by a
-check the coordinator supplies (its capacities and the static load).
+without a ramp, is dropped at once, and so is an arm that is lost (its arm
+module gone: `lost`, until it asks to join again). Whether an arm may leave is
+judged by a check the coordinator supplies (its capacities and the static load).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from coord_common.config import Scenario
-from coord_common.modes import ARM_MODES, COOPERATIVE, INDEPENDENT, JOINING, LEAVING, OUT
+from coord_common.modes import ARM_MODES, COOPERATIVE, IN_GROUP, INDEPENDENT, JOINING, LEAVING, LOST, OUT
 from coord_common.trajectory import min_jerk
 
 MIN_SHARE_SCALE = 1e-6  # s of an arm just taken in: its P block is divided by this
@@ -42,7 +43,8 @@ class GroupMembership:
         self.stamp = 0
         self.can_leave = {a: False for a in self.all_arms}
         self._leave_note = {a: "" for a in self.all_arms}  # the last leave check's reason
-        self.members = [a for a in self.all_arms if self.status[a] != OUT]
+        self.members = [a for a in self.all_arms if self.status[a] in IN_GROUP]
+        self.hold_note = ""  # why the path is held, when it is (the members' note)
 
     # ------------------------------------------------------------------ requests
     def leave_check(self, arm: str) -> tuple[bool, str]:
@@ -63,15 +65,15 @@ class GroupMembership:
         st, pending = self.status[arm], self._requests.get(arm)
         if cooperative:
             if st in (JOINING, COOPERATIVE) or pending == "join":
-                return True, f"{arm}: already {st if st != OUT else 'joining'}"
+                return True, f"{arm}: already {st if st in IN_GROUP else 'joining'}"
             if st == LEAVING or pending == "leave":
                 return False, f"{arm}: refused: leaving the group is in progress"
             if not self.grasped[arm]:
                 return False, f"{arm}: refused: not grasping the object (close the gripper with {arm}/grasp first)"
             self._requests[arm] = "join"
             return True, f"{arm}: joining the cooperative group"
-        if st == OUT and pending != "join":
-            return True, f"{arm}: already out of the group"
+        if st in (OUT, LOST) and pending != "join":
+            return True, f"{arm}: already out of the group" + (" (lost)" if st == LOST else "")
         if st == LEAVING or pending == "leave":
             return True, f"{arm}: already leaving"
         if st == JOINING or pending == "join":
@@ -88,19 +90,19 @@ class GroupMembership:
             raise ValueError(f"unknown arm {arm!r}")
         if mode not in ARM_MODES:
             raise ValueError(f"unknown mode {mode!r}")
-        if mode == INDEPENDENT and self.status[arm] != OUT and self._requests.get(arm) != "join":
+        if mode == INDEPENDENT and self.status[arm] in IN_GROUP and self._requests.get(arm) != "join":
             self._requests[arm] = "drop"
 
     def on_grasp_state(self, arm: str, grasped: bool) -> None:
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
         self.grasped[arm] = bool(grasped)
-        if not grasped and self.status[arm] != OUT:
+        if not grasped and self.status[arm] in IN_GROUP:
             self._requests[arm] = "drop"
 
     def needed(self) -> list[str]:
         """Arms whose contact state the next stamp needs: the group and any joiner."""
-        return [a for a in self.all_arms if self.status[a] != OUT or self._requests.get(a) == "join"]
+        return [a for a in self.all_arms if self.status[a] in IN_GROUP or self._requests.get(a) == "join"]
 
     # ------------------------------------------------------------------ per stamp
     def _change(self, ns: int, a: str, to: str, note: str = "") -> None:
@@ -116,7 +118,7 @@ class GroupMembership:
         before = tuple(self.members)
         was_empty = not before
         for a, req in list(self._requests.items()):
-            if req == "join" and self.status[a] == OUT:
+            if req == "join" and self.status[a] in (OUT, LOST):
                 if not self.grasped[a]:
                     self.notes[a] = "refused: not grasping"
                     self.version += 1
@@ -126,19 +128,41 @@ class GroupMembership:
             elif req == "leave" and self.status[a] in (JOINING, COOPERATIVE):
                 self._change(ns, a, LEAVING)
                 self.ramp_from[a] = ns
-            elif req == "drop" and self.status[a] != OUT:
+            elif req == "drop" and self.status[a] in IN_GROUP:
                 self._change(ns, a, OUT, "dropped: " + ("not grasping" if not self.grasped[a] else "switched out"))
         self._requests.clear()
         for a in self.all_arms:  # ramps that have run their course
             if self.status[a] in (JOINING, LEAVING) and (ns - self.ramp_from[a]) * 1e-9 >= self.transition_s:
                 self._change(ns, a, COOPERATIVE if self.status[a] == JOINING else OUT)
-        members = tuple(a for a in self.all_arms if self.status[a] != OUT)
+        members = tuple(a for a in self.all_arms if self.status[a] in IN_GROUP)
         if members == before:
             return False
         if was_empty and members:
             self.group_from = ns
         self.members = list(members)
         return True
+
+    def lose(self, arm: str, ns: int, why: str) -> bool:
+        """The arm's module is gone: out of the group at once (no ramp: it commands
+        nothing any more), its requests cancelled. Returns whether the members changed."""
+        if arm not in self.all_arms:
+            raise ValueError(f"unknown arm {arm!r}")
+        self._requests.pop(arm, None)
+        self.ramp_from.pop(arm, None)
+        if self.status[arm] == LOST:
+            return False
+        was_member = self.status[arm] in IN_GROUP
+        self._change(ns, arm, LOST, f"lost: {why}")
+        self.can_leave[arm] = False
+        if not was_member:
+            return False
+        self.members = [a for a in self.all_arms if self.status[a] in IN_GROUP]
+        return True
+
+    def hold(self, note: str) -> None:
+        """The path is held (the remaining members cannot carry on): said in their notes."""
+        self.hold_note = note
+        self.version += 1
 
     def share_scale(self, a: str, t_ns: int) -> float:
         """s of an arm ramping in (0 -> 1) or out (1 -> 0); 1 otherwise."""
@@ -174,12 +198,13 @@ class GroupMembership:
     def group_status(self) -> dict[str, dict]:
         """Per arm: status, share scale, whether it may leave now, and a note."""
         ns = self.stamp
+        held = self.hold_note
         return {
             a: {
                 "status": self.status[a],
                 "can_leave": self.can_leave[a],
-                "note": self.notes[a] or self._leave_note[a],
-                "share_scale": self.share_scale(a, ns) if self.status[a] != OUT else 0.0,
+                "note": (held if held and self.status[a] in IN_GROUP else "") or self.notes[a] or self._leave_note[a],
+                "share_scale": self.share_scale(a, ns) if self.status[a] in IN_GROUP else 0.0,
             }
             for a in self.all_arms
         }

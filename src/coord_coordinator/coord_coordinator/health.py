@@ -5,13 +5,16 @@ Coordinator levels:
 - OK: computing the group's commands, or no cooperative group (nothing to coordinate);
 - WARN: rejected input; contact states that could not join a step (StepSync dropped
   them: an arm lagging or skipping); the torque-limited QP fell back to G_P^+; an arm
-  was dropped from the group without leaving it (it switched out or let go);
+  was dropped from the group without leaving it (it switched out or let go); an arm
+  was lost (its module gone) and the rest carry on;
 - ERROR: the group has members but a moving part has none of them (G loses rank,
-  memo 2.1): no command can be computed.
+  memo 2.1): no command can be computed; an arm was lost and the rest hold the
+  object where it is (the path stopped), or no arm is left.
 
 Group levels, per arm (the message layout is unchanged: `message` = status):
-OK in any status; WARN for an arm dropped without leaving; ERROR for every member
-while the group cannot be controlled (the case above).
+OK in any status; WARN for an arm dropped without leaving, a lost arm, and every
+member while the path is held for a lost arm; ERROR for every member while the group
+cannot be controlled (the case above).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from coord_common.health import ERROR, OK, WARN, Health, count_text
+from coord_common.modes import LOST
 from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 
@@ -38,7 +42,9 @@ def group_levels(core: CoordinatorCore, status: Mapping[str, Mapping]) -> dict[s
     for arm, st in status.items():
         if stuck and arm in core.members:
             levels[arm] = ERROR
-        elif str(st.get("note", "")).startswith(DROPPED):
+        elif str(st.get("note", "")).startswith(DROPPED) or st.get("status") == LOST:
+            levels[arm] = WARN
+        elif core.group.hold_note and arm in core.members:
             levels[arm] = WARN
         else:
             levels[arm] = OK
@@ -79,4 +85,15 @@ def coordinator_health(core: CoordinatorCore, rejected: Mapping[str, int], comma
     gone = [a for a, st in status.items() if str(st["note"]).startswith(DROPPED)]
     if gone:
         h.warn(", ".join(f"{a} {status[a]['note']}" for a in gone))
+    lost = [a for a, st in status.items() if st["status"] == LOST]
+    h.add("lost", " ".join(lost))
+    h.add("path", core.path.mode)
+    for a in lost:
+        h.add(f"lost/{a}", core.lost.get(a, {}).get("outcome", ""))
+    if lost:
+        what = "; ".join(f"{a} lost ({core.lost.get(a, {}).get('why', '')})" for a in lost)
+        if core.group.hold_note or not members:
+            h.error(f"{what}: {core.group.hold_note or 'no arm is left in the group'}")
+        else:
+            h.warn(f"{what}: {', '.join(members)} carry on")
     return h

@@ -16,6 +16,11 @@ when its join request lands between its state of a step and the others' (topics
 from different processes arrive in any order), that state still completes the
 others' step, instead of the step being lost and every arm timing out on it. It
 never forms a step of its own: a step needs a state that came after the request.
+
+A source that is gone (a lost arm, docs/modes.md) is forgotten: its pending states
+are dropped, and the steps are formed without it once it is no longer needed. How
+far a source's newest stamp lags the others' (`lag_ns`) is how a coordinator tells a
+source that stopped from one that is merely late.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ class StepSync:
         self.origin: dict[str, int] = {}  # per source: the first stamp seen (the start of the run)
         self.dropped: dict[str, int] = {}  # per source: states that could not join a step
         self._idle: dict[str, tuple[int, Any]] = {}  # a source no step needed: its newest state
+        self.newest: dict[str, int] = {}  # per source: the newest stamp received (needed or not)
 
     def add(self, source: str, ns: int, value: Any, needed: bool) -> None:
         """A source's state. ValueError if it is not newer than the last one used or
@@ -45,6 +51,7 @@ class StepSync:
         if not needed:
             q.clear()
             self._idle[source] = (ns, value)
+            self.newest[source] = ns
             return
         self._idle.pop(source, None)  # its own state now: the one kept aside is superseded
         last = self.last_used.get(source)
@@ -53,9 +60,27 @@ class StepSync:
         if q and ns <= q[-1][0]:
             raise ValueError(f"stamped {ns} ns, not newer than the {q[-1][0]} ns received before")
         q.append((ns, value))
+        self.newest[source] = ns
         if len(q) > MAX_PENDING:
             q.popleft()
             self.dropped[source] = self.dropped.get(source, 0) + 1
+
+    def forget(self, source: str) -> None:
+        """A source that is gone: its pending states (and any kept aside) are dropped,
+        uncounted; a state it sends later is taken as any other's."""
+        self._pending.pop(source, None)
+        self._idle.pop(source, None)
+
+    def lag_ns(self, sources: list[str]) -> dict[str, int]:
+        """Per source of `sources`: how far its newest stamp lags the newest of the
+        others' (0 for the newest); a source that has sent nothing yet lags from the
+        earliest first stamp among them. Empty with fewer than two sources heard."""
+        heard = [self.newest[s] for s in sources if s in self.newest]
+        if len(sources) < 2 or not heard:
+            return {}
+        top = max(heard)
+        start = min(self.origin[s] for s in sources if s in self.origin)
+        return {s: top - self.newest.get(s, start) for s in sources}
 
     def next_step(self, needed: list[str]) -> dict[str, tuple[int, Any]] | None:
         """The newest complete step over `needed`, removed from the queues (older

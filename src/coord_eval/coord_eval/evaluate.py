@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 
 from coord_common.config import ConfigError, Scenario
-from coord_common.modes import OUT
+from coord_common.modes import IN_GROUP, LOST
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
 from coord_eval.stamp_map import StampMap, driver_clock_is_sim
@@ -129,6 +129,7 @@ def evaluate_run(
     sensed: dict[int, dict[str, np.ndarray]] = {}  # each stamp's junction wrenches, until all have come
     m = len(junctions)
     switches, events, modes = [], [], {}
+    lost, holds, lost_now = [], [], set()  # lost arms and path holds, from the group notices
     last_stamp = None
     present = bag_topics(merged.bag_dir)
     # A bag recorded before the junction sensors existed: evaluate it without them.
@@ -158,7 +159,15 @@ def evaluate_run(
         elif kind == "group":
             ns, group = msg_to_group(msg)
             ns = smap(ns) if smap else ns
-            ev.add_group(ns, tuple(a for a in names if group.get(a, {}).get("status", OUT) != OUT))
+            ev.add_group(ns, tuple(a for a in names if group.get(a, {}).get("status") in IN_GROUP))
+            for a in names:
+                st = group.get(a, {})
+                if st.get("status") == LOST and a not in lost_now:
+                    lost.append({"time": ns * 1e-9, "arm": a, "note": st.get("note", "")})
+                held = st.get("note", "").startswith("holding") and st.get("status") in IN_GROUP
+                if held and not holds or held and holds[-1]["note"] != st["note"]:
+                    holds.append({"time": ns * 1e-9, "note": st["note"]})
+            lost_now = {a for a in names if group.get(a, {}).get("status") == LOST}
         elif kind == "grasp":
             ev.set_attached(arm, msg.data, from_ns=stamp)
         elif kind == "effort":
@@ -194,6 +203,10 @@ def evaluate_run(
     report = build_report(
         scenario, ev, runner, _sim_stats(out_dir, ev), switches, events, recording, failures=failures or ()
     )
+    if lost:  # an arm lost mid-run (docs/modes.md): which, when, what was done
+        report["lost_arms"] = lost
+        report["path_holds"] = holds
+        report.setdefault("group_history", ev.group_history())
     write_outputs(out_dir, ev.log, report, scenario)
     return report
 

@@ -1,4 +1,5 @@
-"""Starting a loop: wait until every peer is seen, then let discovery settle."""
+"""Starting a loop: wait until every peer is seen, then let discovery settle; and
+telling when the driver has stopped (DriverWatch)."""
 
 from __future__ import annotations
 
@@ -35,6 +36,30 @@ class PeerGate:
             self.open = True
             return True
         return False
+
+
+class DriverWatch:
+    """Has the driver stopped? Fed with each sign of it (its /clock, its joint states, or
+    what they cause), in wall time: once the run has started, a silence longer than
+    `lost_s` is a lost driver (0: never; the node waits, and says so now and then)."""
+
+    def __init__(self, lost_s: float):
+        if lost_s < 0.0:
+            raise ValueError("lost_s must be >= 0 (0: wait forever)")
+        self.lost_s = lost_s
+        self.last: float | None = None  # wall time of the newest sign; None: the run has not started
+
+    def seen(self, now: float | None = None) -> None:
+        self.last = time.monotonic() if now is None else now
+
+    def silence(self, now: float | None = None) -> float:
+        """Seconds since the newest sign (0 before the run started)."""
+        if self.last is None:
+            return 0.0
+        return (time.monotonic() if now is None else now) - self.last
+
+    def lost(self, now: float | None = None) -> bool:
+        return self.lost_s > 0.0 and self.silence(now) > self.lost_s
 
 
 class TopicSpeakers:

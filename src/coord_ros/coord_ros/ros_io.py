@@ -32,7 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from coord_common.se3 import pose_from_wire, pose_to_wire
 from coord_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
@@ -77,6 +78,36 @@ NEWEST_QOS = QoSProfile(
 def control_sub_qos(timing: str) -> QoSProfile:
     """The control path's subscriptions: every message in lockstep, the newest in realtime."""
     return CONTROL_QOS if timing == "lockstep" else NEWEST_QOS
+
+
+# Liveliness of the arm modules' contact states (docs/modes.md, "A lost arm"): the DDS
+# participant of a live publisher asserts it (AUTOMATIC) at least every lease; a process
+# killed stops asserting, and the coordinator's subscription hears of it once the lease
+# has run out (about 0.45 s after a kill -9 with a 0.3 s lease, seen here). The
+# subscription must ask for a finite lease no shorter than the publisher's: with the
+# default (infinite) it gets no event. A default-QoS subscriber (ros2 topic echo, the
+# recorder) still matches: AUTOMATIC with any lease offers what it asks for.
+LIVELINESS_LEASE_S = 0.3
+
+
+def _with_liveliness(profile: QoSProfile) -> QoSProfile:
+    return QoSProfile(
+        history=profile.history,
+        depth=profile.depth,
+        reliability=profile.reliability,
+        durability=profile.durability,
+        liveliness=LivelinessPolicy.AUTOMATIC,
+        liveliness_lease_duration=Duration(nanoseconds=int(LIVELINESS_LEASE_S * 1e9)),
+    )
+
+
+CONTACT_STATE_QOS = _with_liveliness(CONTROL_QOS)  # <arm>/contact_state's publisher (the arm module)
+
+
+def contact_sub_qos(timing: str) -> QoSProfile:
+    """The coordinator's <arm>/contact_state subscription: control_sub_qos with the
+    liveliness lease, so that it is told when an arm module's process is gone."""
+    return _with_liveliness(control_sub_qos(timing))
 
 
 LATCHED_QOS = QoSProfile(
