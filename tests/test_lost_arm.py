@@ -1,0 +1,243 @@
+"""A lost arm (docs/modes.md, "A lost arm"): the step grouping forgets it and says how
+far each source lags, the group drops it at once (status `lost`), and the coordinator
+carries on without it, or holds the path while the lost arm still grasps the object
+(its driver holds it where it is) or the rest cannot carry the load; the path resumes
+when the lost arm lets go or joins again. The node hears of a lost arm module from the
+liveliness of its contact_state, and exits when the driver stops."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from conftest import scenario_path
+from coord_common.cell import initial_grasp_pose
+from coord_common.config import load_scenario
+from coord_common.modes import COOPERATIVE, JOINING, LOST, OUT
+from coord_coordinator.coordinator import RESUME_RAMP_S, CoordinatorCore
+from coord_coordinator.coordinator_law import coordinator_from_scenario
+from coord_coordinator.sync import StepSync
+
+DT = 1_000_000
+STATIC = (
+    "trajectory.waypoints=[{time: 0.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]},"
+    " {time: 1.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]}]"
+)
+
+
+# ---------------------------------------------------------------------- the step grouping
+def test_a_forgotten_source_is_not_waited_for_and_its_lag_is_measured():
+    s = StepSync(tolerance_ns=DT // 2)
+    for k in range(3):
+        s.add("left", k * DT, f"L{k}", needed=True)
+        s.add("right", k * DT, f"R{k}", needed=True)
+        assert s.next_step(["left", "right"])["left"] == (k * DT, f"L{k}")
+    s.add("left", 3 * DT, "L3", needed=True)  # its last state: the module dies
+    for k in range(3, 10):
+        s.add("right", k * DT, f"R{k}", needed=True)
+    assert s.next_step(["left", "right"])["right"] == (3 * DT, "R3")  # the last step both have
+    assert s.lag_ns(["left", "right"]) == {"left": 6 * DT, "right": 0}
+    assert s.lag_ns(["right"]) == {}  # alone: nothing to compare with
+    s.forget("left")
+    assert s.next_step(["left", "right"]) is None  # still needed: waited for, its states gone
+    assert s.next_step(["right"]) == {"right": (9 * DT, "R9")}  # no longer needed: the newest, at once
+    assert s.dropped == {"right": 5}
+    assert s.lag_ns(["front", "right"]) == {"front": 9 * DT, "right": 0}  # never heard of: from the start
+
+
+# ---------------------------------------------------------------------- the core
+def _core(*overrides, lost_after_steps=5, scenario="two_arm_transport"):
+    scn = load_scenario(scenario_path(scenario), list(overrides))
+    core = CoordinatorCore(scn, lost_after_steps=lost_after_steps)
+    for a in scn.arm_names:
+        core.on_capacity(a, np.full(6, 200.0))
+    return scn, core
+
+
+def _feed(core, scn, arms, steps):
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arm_names}
+    out = None
+    for k in steps:
+        for a in arms:
+            out = core.on_contact(a, k * DT, X[a], np.zeros(6)) or out
+    return out
+
+
+def test_a_member_whose_stamps_stop_is_lost_and_the_path_held_while_it_still_grasps():
+    scn, core = _core()
+    _feed(core, scn, ["left", "right"], range(0, 100))
+    assert core.members == ["left", "right"] and core.path.running
+    _feed(core, scn, ["right"], range(100, 105))  # left stopped at 99: a lag of 5 steps is not yet lost
+    assert core.group.status["left"] == COOPERATIVE and core.last_stamp == 99 * DT
+    out = _feed(core, scn, ["right"], [105])
+    assert core.group.status["left"] == LOST and core.members == ["right"]
+    assert out is not None and out.psi.shape == (6,)  # computed at once for the rest, from right's newest
+    assert core.last_stamp == 105 * DT and core.group.needed() == ["right"]
+    (line,) = core.fault_log
+    assert "left lost at t = 0.099 s" in line and "lags the other members' by 6 steps" in line
+    assert "holding the object where it is" in line and "left still grasps the object" in line
+    assert core.path.mode == "hold" and core.lost["left"]["time"] == pytest.approx(0.099)
+    status = core.group.group_status()
+    assert status["left"]["status"] == LOST and status["left"]["note"].startswith("lost: ")
+    assert status["right"]["note"].startswith("holding: the path stopped at t = 0.099 s")
+    # Held: x_d stands at X(0.099) with zero velocity and acceleration, however the run goes on.
+    law = core.law
+    q, v = law.desired_state(0.099)
+    _feed(core, scn, ["right"], range(106, 400))
+    assert core._last_t == pytest.approx(0.099) and core._last_run_t == pytest.approx(0.399)
+    a_hold, e, ed = law.desired_acceleration(0.099, q, v, (0.0, 0.0))
+    assert np.allclose(e, 0.0) and np.allclose(ed, law.desired_state(0.099)[1][:6])  # xd_d = 0
+    # The lost arm lets go: the path resumes from rest, at full rate RESUME_RAMP_S later.
+    core.on_grasp_state("left", False)
+    _feed(core, scn, ["right"], [400])
+    assert core.path.mode == "ramp" and "the path resumes at t = 0.400 s from t = 0.099 s" in core.fault_log[-1]
+    assert "holding" not in core.group.group_status()["right"]["note"]
+    _feed(core, scn, ["right"], range(401, 401 + int(RESUME_RAMP_S * 1000) + 2))
+    assert core.path.mode == "run" and core._last_t == pytest.approx(core._last_run_t - 0.301 - 0.5 * RESUME_RAMP_S)
+
+
+def test_the_rest_carry_on_when_the_path_is_at_rest_and_hold_when_they_cannot_carry_the_load():
+    scn, core = _core(STATIC)
+    _feed(core, scn, ["left", "right"], range(0, 10))
+    _feed(core, scn, ["right"], range(10, 16))
+    assert core.group.status["left"] == LOST and core.path.running
+    assert "right carries on along the path: without left" in core.fault_log[-1]
+    scn, core = _core("modes.leave_utilization_max=0.05")
+    _feed(core, scn, ["left", "right"], range(0, 10))
+    _feed(core, scn, ["right"], range(10, 16))
+    assert core.path.mode == "hold" and "right would need" in core.fault_log[-1]
+    core.on_grasp_state("left", False)
+    _feed(core, scn, ["right"], range(16, 30))
+    assert core.path.mode == "hold"  # letting go changes nothing: the rest cannot carry it
+
+
+def test_a_lost_liveliness_drops_the_arm_at_the_next_state_and_it_rejoins_only_by_asking():
+    scn, core = _core(lost_after_steps=0)  # liveliness alone
+    _feed(core, scn, ["left", "right"], range(0, 10))
+    core.on_liveliness("left", False)  # before it was ever heard of: not a loss
+    assert core.group.status["left"] == COOPERATIVE
+    core.on_liveliness("left", True)
+    core.on_liveliness("left", False)
+    assert core.group.status["left"] == COOPERATIVE  # acted on at the next state (not at shutdown)
+    _feed(core, scn, ["right"], [10])
+    assert core.group.status["left"] == LOST and "lost liveliness" in core.lost["left"]["why"]
+    _feed(core, scn, ["right"], range(11, 50))  # the stamps alone never judge (lost_after_steps 0)
+    ok, why = core.request_cooperative("left", True)
+    assert not ok and "has not regained liveliness" in why
+    core.on_liveliness("left", True)
+    ok, why = core.request_cooperative("left", True)
+    assert not ok and "no contact state from it since it was lost" in why
+    _feed(core, scn, ["right"], [50, 51, 52])
+    X = initial_grasp_pose(scn, "left")
+    for k in (50, 51):  # back after a gap: its stamps are taken once they continue (docs/safety.md)
+        with pytest.raises(ValueError, match="held until"):
+            core.on_contact("left", k * DT, X, np.zeros(6))
+    core.on_contact("left", 52 * DT, X, np.zeros(6))
+    ok, why = core.request_cooperative("left", True)
+    assert ok, why
+    assert core.group.status["left"] == LOST  # applied at the next stamp
+    _feed(core, scn, ["left", "right"], [53])
+    assert core.group.status["left"] == JOINING and core.path.mode == "hold"
+    _feed(core, scn, ["left", "right"], range(54, 54 + 302))
+    assert core.group.status["left"] == COOPERATIVE and core.path.mode == "ramp"
+    assert "left is back in the group" in core.fault_log[-1]
+
+
+def test_a_lost_arm_outside_the_group_changes_no_members_and_a_leave_request_is_answered():
+    scn, core = _core(lost_after_steps=0, scenario="handover")
+    out_arm = next(a for a in scn.arm_names if core.group.status[a] == OUT)
+    core.on_liveliness(out_arm, True)
+    core.on_liveliness(out_arm, False)
+    _feed(core, scn, scn.arm_names, [0])
+    assert core.group.status[out_arm] == LOST and core.path.running
+    assert "it was not in the group" in core.fault_log[-1]
+    assert core.request_cooperative(out_arm, False) == (True, f"{out_arm}: already out of the group (lost)")
+
+
+def test_lost_after_steps_is_checked():
+    scn = load_scenario(scenario_path("two_arm_transport"))
+    with pytest.raises(ValueError, match="lost_after_steps"):
+        CoordinatorCore(scn, lost_after_steps=-1)
+
+
+# ---------------------------------------------------------------------- the law on the path's time
+def test_the_law_at_full_rate_is_the_law_on_the_run_time_bit_for_bit():
+    scn = load_scenario(scenario_path("two_arm_transport"))
+    law = coordinator_from_scenario(scn)
+    for t in (0.3, 1.1, 3.7):
+        q, v = law.desired_state(t)
+        q = q.copy()
+        q[:3] += 0.003
+        v = v + 0.01
+        a = law.compute(t, q, v)
+        b = law.compute(t, q, v, rate=(1.0, 0.0))
+        for x, y in zip((a.psi, a.f_s, a.error, a.error_rate), (b.psi, b.f_s, b.error, b.error_rate)):
+            assert np.array_equal(x, y)
+    # Held (r = 0): x_d stands still, so at x = x_d the commanded acceleration is the error feedback alone.
+    q, v = law.desired_state(1.1)
+    a, e, ed = law.desired_acceleration(1.1, q, np.zeros_like(v), (0.0, 0.0))
+    assert np.allclose(e, 0.0) and np.allclose(ed, 0.0) and np.allclose(a, 0.0)
+
+
+# ---------------------------------------------------------------------- the node
+@pytest.fixture
+def ros():
+    import rclpy
+
+    from coord_ros.node_main import make_executor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    nodes = []
+    ex = make_executor(ctx)
+    yield ctx, ex, nodes
+    for n in nodes:
+        n.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def _spin(ex, until, timeout):
+    end = time.monotonic() + timeout
+    while not until() and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.02)
+    return until()
+
+
+def test_the_node_hears_a_lost_publisher_and_exits_when_the_driver_stops(ros):
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from coord_coordinator.coordinator_node import CoordinatorNode
+    from coord_ros.ros_io import CONTACT_STATE_QOS, CONTROL_QOS, contact_state_fill
+
+    ctx, ex, nodes = ros
+    params = [Parameter("scenario_file", value="two_arm_transport"), Parameter("driver_lost_s", value=0.5)]
+    coord = CoordinatorNode(context=ctx, parameter_overrides=params)
+    peer = rclpy.create_node("arm_module_left", context=ctx)
+    nodes += [coord, peer]
+    ex.add_node(coord)
+    ex.add_node(peer)
+    assert not _spin(ex, coord.finished.done, 1.0)  # the run has not started: nothing from the driver yet
+    contact = peer.create_publisher(JointState, "left/contact_state", CONTACT_STATE_QOS)
+    msg = JointState()
+    contact_state_fill(msg, 0, initial_grasp_pose(coord.core.scenario, "left"), np.zeros(6))
+    _spin(ex, lambda: contact.get_subscription_count() > 0, 5.0)
+    contact.publish(msg)  # alive from its first message on (Fast DDS, seen here)
+    assert _spin(ex, lambda: coord.core.alive["left"], 5.0)
+    peer.destroy_publisher(contact)
+    assert _spin(ex, lambda: coord.core.alive["left"] is False, 5.0)
+    assert "left" in coord.core._gone  # acted on at the next contact state of any arm
+    clock = peer.create_publisher(Clock, "/clock", CONTROL_QOS)
+    for k in range(40):  # the driver's time goes on for 0.8 s: longer than driver_lost_s
+        msg = Clock()
+        msg.clock.nanosec = k * DT
+        clock.publish(msg)
+        _spin(ex, lambda: False, 0.02)
+    assert not coord.finished.done()
+    t0 = time.monotonic()
+    assert _spin(ex, coord.finished.done, 5.0)
+    assert 0.4 < time.monotonic() - t0 < 1.5
