@@ -241,3 +241,106 @@ def test_the_node_hears_a_lost_publisher_and_exits_when_the_driver_stops(ros):
     t0 = time.monotonic()
     assert _spin(ex, coord.finished.done, 5.0)
     assert 0.4 < time.monotonic() - t0 < 1.5
+
+
+# ---------------------------------------------------------------------- the graph: an arm module killed mid-carry
+def _kill_run(scenario, victim, kill_at, out, overrides, release_at=None):
+    """Run the graph in process, removing `victim`'s arm module from the executor at step
+    `kill_at` (as dead as a killed process: no callback of it runs again); at `release_at`,
+    open its gripper (as an operator would). Returns the report, the nodes and the steps."""
+    from std_srvs.srv import SetBool
+
+    from coord_bringup.graph import run_in_process
+
+    done = {}
+
+    def during(nodes, executor):
+        bridge = nodes["sim_bridge"]
+        if "kill" not in done and bridge.k >= kill_at:
+            executor.remove_node(nodes[f"arm_module_{victim}"])
+            done["kill"] = bridge.k
+        if release_at is not None and "release" not in done and bridge.k >= release_at:
+            resp = bridge._on_grasp(victim, SetBool.Request(data=False), SetBool.Response())
+            assert resp.success, resp.message
+            done["release"] = bridge.k
+
+    seen = {}
+    report = run_in_process(
+        scenario_path(scenario),
+        overrides,
+        str(out),
+        timeout_s=600,
+        extra={"sim_bridge": {"command_timeout_s": 0.02}},  # lockstep waits this long for the dead module
+        inspect=seen.update,
+        during=during,
+    )
+    return report, seen, done
+
+
+def _deviation_from_the_path(out, scenario, overrides, changes):
+    """Per sample of the run's truth series (timeseries.csv): t, and the object's distance
+    (m) and rotation (rad) from the coordinator's desired pose X(tau(t)), the path clock's
+    changes replayed."""
+    import pinocchio as pin
+
+    from coord_common.path_clock import PathClock
+    from coord_common.trajectory import SE3Trajectory
+
+    scn = load_scenario(scenario_path(scenario), overrides)
+    X = SE3Trajectory.from_waypoints(scn.waypoints)
+    d = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
+    clock, pending = PathClock(), list(changes)
+    rows = []
+    for row in d:
+        t = float(row["t"])
+        while pending and pending[0][0] <= t + 1e-12:
+            tc, mode, _ = pending.pop(0)
+            clock.hold(tc) if mode == "hold" else clock.resume(tc, RESUME_RAMP_S)
+        planned, wanted = X.sample(t), X.sample(clock.at(t)[0])
+        p = planned.position + np.array([row["ex"], row["ey"], row["ez"]])  # the truth: the planned pose + e
+        R = pin.exp3(np.array([row["erx"], row["ery"], row["erz"]])) @ planned.rotation
+        rows.append((t, np.linalg.norm(p - wanted.position), np.linalg.norm(pin.log3(R @ wanted.rotation.T))))
+    return np.array(rows)
+
+
+@pytest.mark.slow
+def test_three_arms_lose_the_ur5e_mid_lift_hold_until_it_lets_go_then_carry_on(tmp_path):
+    """three_arm_load_sharing, lockstep, the front arm's (UR5e's) module killed at t = 1.5 s,
+    mid-lift. Its stamps stop: lost 6 steps later, dropped from the group. The two iiwa could
+    carry the box (74 % of the right one's capacity), but the UR5e still grasps it and the
+    bridge's watchdog holds it: the path is held. Its gripper opened at t = 2.0 s, the path
+    resumes from rest, and the box follows it on to the end."""
+    overrides = ["duration=3.0"]
+    report, seen, done = _kill_run("three_arm_load_sharing", "front", 1500, tmp_path, overrides, release_at=2000)
+    core = seen["coordinator"].core
+    (lost,) = report["lost_arms"]
+    assert lost["arm"] == "front" and lost["note"].startswith("lost: its newest contact state lags")
+    assert 0.0 <= lost["time"] - done["kill"] * 1e-3 <= 0.01
+    assert report["group_history"][-1]["members"] == ["left", "right"]
+    assert report["path_holds"] and report["path_holds"][0]["note"].startswith("holding: the path stopped")
+    assert [m for _, m, _ in core.path.changes] == ["hold", "ramp"]
+    assert core.path.mode == "run" and core.members == ["left", "right"]
+    dev = _deviation_from_the_path(tmp_path, "three_arm_load_sharing", overrides, core.path.changes)
+    after = dev[dev[:, 0] >= done["kill"] * 1e-3]
+    assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 6.1 mm (during the hold), 0.01 mm at the end
+    assert after[-1, 1] < 0.001
+    assert dev[dev[:, 0] < done["kill"] * 1e-3][:, 1].max() < 0.001
+
+
+@pytest.mark.slow
+def test_the_transport_losing_one_arm_holds_the_box_where_it_is(tmp_path):
+    """two_arm_transport, lockstep, the left arm module killed at t = 0.6 s, lifting. The right
+    arm alone would use 32 % of its capacity, but the left arm still grasps the box and its
+    driver holds it: the path is held, the right arm stays in the group and holds the box
+    (before: the coordinator stopped computing, both arms held, the box sagged 16-28 mm)."""
+    overrides = ["duration=2.0"]
+    report, seen, done = _kill_run("two_arm_transport", "left", 600, tmp_path, overrides)
+    core = seen["coordinator"].core
+    assert [a["arm"] for a in report["lost_arms"]] == ["left"]
+    assert report["group_history"][-1]["members"] == ["right"]
+    assert core.path.mode == "hold" and core.members == ["right"]
+    assert core.group.group_status()["right"]["note"].startswith("holding: the path stopped at t = 0.60")
+    dev = _deviation_from_the_path(tmp_path, "two_arm_transport", overrides, core.path.changes)
+    after = dev[dev[:, 0] >= done["kill"] * 1e-3]
+    assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 6.8 mm, 5.2 mm at the end
+    assert seen["sim_bridge"].driver.summary()["right"]["watchdog_trips"] == 0  # commanded all along
