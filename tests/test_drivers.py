@@ -271,7 +271,7 @@ def test_stamps_offset_anywhere_and_skewed_give_the_ideal_run_in_lockstep(ideal_
 def test_a_dead_arm_module_is_held_by_the_bridge_within_the_watchdog_bound(ideal_run, tmp_path, capfd):
     """Kill the left arm module mid-carry (lockstep, franka profile): within
     `watchdog_steps` of its last command the bridge holds that arm (counted, logged),
-    and lockstep stops waiting for it; the object stays in the two arms' hold."""
+    and lockstep stops waiting for it; the coordinator drops it and holds the object with the other."""
     from coord_bringup.graph import run_in_process
     from coord_ros.bag import read_bag
 
@@ -311,7 +311,10 @@ def test_a_dead_arm_module_is_held_by_the_bridge_within_the_watchdog_bound(ideal
     at_kill = odom[killed["left"] * 1_000_000]
     end = odom[max(odom)]
     drift = np.linalg.norm([end.x - at_kill.x, end.y - at_kill.y, end.z - at_kill.z])
-    assert drift < 0.03, drift  # held (about 16 mm of sag, mostly the other arm's softer hold): it does not fall
+    # The coordinator drops the lost arm and holds the path with the other (docs/modes.md): 5.3 mm
+    # measured; before, it stopped computing and both arms held: about 16 mm of sag.
+    assert seen["coordinator"].core.group.status["left"] == "lost" and seen["coordinator"].core.path.mode == "hold"
+    assert drift < 0.01, drift
 
 
 @pytest.mark.slow
