@@ -14,6 +14,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 
@@ -34,7 +35,7 @@ from coord_ros.params import (
     positive,
     settle,
 )
-from coord_ros.peers import PeerGate, TopicSpeakers, steady_clock
+from coord_ros.peers import DriverWatch, PeerGate, TopicSpeakers, driver_lost, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections
 from coord_ros.ros_io import (
@@ -77,6 +78,7 @@ PARAMETERS = NodeParameters(
         settle(0.2),
         RECORD_DIR,
         DIAGNOSTIC_PERIOD,
+        driver_lost("the driver's joint states stop"),
     ),
     example="--ros-args -r __node:=arm_module_left -p scenario_file:=two_arm_transport -p arm:=left",
 )
@@ -94,6 +96,7 @@ class ArmModuleNode(Node):
         stale = p.stale_after_s
         self.timeout = p.command_timeout_s
         self.gate = PeerGate(p.start_settle_s)
+        self.driver, self.finished = DriverWatch(p.driver_lost_s), Future()  # done: the driver is gone
         q_rest = initial_joint_positions(scn, self.arm)
         self.core = ArmModuleCore(scn, self.arm, timing == "lockstep", stale, q_rest=q_rest)
         a = self.arm
@@ -146,6 +149,9 @@ class ArmModuleNode(Node):
     # ------------------------------------------------------------------ start and timeouts
     def _poll(self) -> None:
         now = time.monotonic()
+        if self.driver.lost(now) and not self.finished.done():
+            self.get_logger().error(f"driver lost: no joint state for {self.driver.silence(now):.1f} s: exiting")
+            self.finished.set_result(True)
         if self.cmd_pub is None:
             ready = self.command_sub.get_publisher_count() >= 1 and self.contact_pub.get_subscription_count() >= 1
             if self.gate.update(ready, now):
@@ -207,6 +213,7 @@ class ArmModuleNode(Node):
         self.rejections.reject(what, exc, "the last safe command stays in force")
 
     def _on_joint_state(self, data: bytes) -> None:
+        self.driver.last = time.monotonic()
         if not self._spoken_by_owner(self._js_speakers, f"{self.arm}/joint_states", "no torque sent for it"):
             return
         try:
@@ -270,7 +277,7 @@ class ArmModuleNode(Node):
 def main(argv: list[str] | None = None) -> int:
     from coord_ros.node_main import spin_node
 
-    return spin_node(ArmModuleNode, argv)
+    return spin_node(ArmModuleNode, argv, until=lambda node: node.finished)
 
 
 if __name__ == "__main__":

@@ -41,11 +41,10 @@ from coord_ros.params import (
     NodeParameters,
     Param,
     declare_parameters,
-    nonnegative,
     one_of,
     positive,
 )
-from coord_ros.peers import DriverWatch, TopicSpeakers, steady_clock
+from coord_ros.peers import DriverWatch, TopicSpeakers, driver_lost, steady_clock
 from coord_ros.recording import NodeRecording
 from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
@@ -109,14 +108,7 @@ PARAMETERS = NodeParameters(
             "250 in realtime; 0: off (liveliness alone)",
             lambda v, _: None if v >= -1 else "must be >= -1",
         ),
-        Param(
-            "driver_lost_s",
-            "double",
-            3.0,
-            "once the run has started, exit (code 0, one log line) when neither the driver's /clock nor any "
-            "contact state has come for this long (wall time, s); 0: wait forever, saying so every 10 s",
-            nonnegative,
-        ),
+        driver_lost("neither the driver's /clock nor any contact state has come"),
         DIAGNOSTIC_PERIOD,
     ),
     example="--ros-args -p scenario_file:=two_arm_transport",

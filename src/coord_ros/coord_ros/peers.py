@@ -7,6 +7,20 @@ import time
 
 from rclpy.clock import Clock, ClockType
 
+from coord_ros.params import Param, nonnegative
+
+
+def driver_lost(signs: str) -> Param:
+    """`driver_lost_s`: exit once the driver has been silent this long (DriverWatch)."""
+    return Param(
+        "driver_lost_s",
+        "double",
+        3.0,
+        f"once the run has started, exit (code 0, one log line) when {signs} "
+        "for this long (wall time, s); 0: wait forever, saying so every 10 s",
+        nonnegative,
+    )
+
 
 def steady_clock() -> Clock:
     """The clock of start-up polls, timeouts and a driver's cycle: wall time, never
