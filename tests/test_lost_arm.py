@@ -344,3 +344,34 @@ def test_the_transport_losing_one_arm_holds_the_box_where_it_is(tmp_path):
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 6.8 mm, 5.2 mm at the end
     assert seen["sim_bridge"].driver.summary()["right"]["watchdog_trips"] == 0  # commanded all along
+
+
+def test_a_default_qos_subscriber_still_takes_the_contact_states(ros):
+    """`ros2 topic echo` and a recorder subscribe with the default QoS (infinite lease): the
+    liveliness publisher offers at least that, so they match and get every message."""
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+
+    from coord_ros.ros_io import CONTACT_STATE_QOS
+
+    ctx, ex, nodes = ros
+    a, b = rclpy.create_node("arm_module_left", context=ctx), rclpy.create_node("echo", context=ctx)
+    nodes += [a, b]
+    ex.add_node(a)
+    ex.add_node(b)
+    got, incompatible = [], []
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    b.create_subscription(
+        JointState,
+        "left/contact_state",
+        lambda m: got.append(m),
+        QoSProfile(depth=10),
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible.append),
+    )
+    pub = a.create_publisher(JointState, "left/contact_state", CONTACT_STATE_QOS)
+    assert _spin(ex, lambda: pub.get_subscription_count() == 1, 5.0)
+    for _ in range(3):
+        pub.publish(JointState())
+    assert _spin(ex, lambda: len(got) == 3, 5.0) and not incompatible
