@@ -375,3 +375,19 @@ def test_a_default_qos_subscriber_still_takes_the_contact_states(ros):
     for _ in range(3):
         pub.publish(JointState())
     assert _spin(ex, lambda: len(got) == 3, 5.0) and not incompatible
+
+
+@pytest.mark.slow
+def test_three_arms_losing_an_iiwa_the_rest_cannot_carry_hold_the_box(tmp_path):
+    """three_arm_load_sharing, the left iiwa's module killed at t = 1.5 s: without it the UR5e
+    would need 249 % of its capacity, so the path is held for good (no release resumes it)
+    and the right iiwa and the UR5e stay in the group, holding the box where it is."""
+    overrides = ["duration=3.0"]
+    report, seen, done = _kill_run("three_arm_load_sharing", "left", 1500, tmp_path, overrides)
+    core = seen["coordinator"].core
+    assert [a["arm"] for a in report["lost_arms"]] == ["left"]
+    assert core.members == ["right", "front"] and core.path.mode == "hold"
+    assert "front would need" in core.lost["left"]["outcome"] and core._held_for == ("left", False)
+    dev = _deviation_from_the_path(tmp_path, "three_arm_load_sharing", overrides, core.path.changes)
+    after = dev[dev[:, 0] >= done["kill"] * 1e-3]
+    assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 7.7 mm, 3.4 mm at the end
