@@ -290,7 +290,9 @@ class CoordinatorCore:
         else:
             ok, note = self._capacity_check(arm, rest)
             attached = self.group.grasped[arm] and self._path_moves_ahead()
-            if ok and not attached:
+            if ok and not attached and self._held_for is not None:  # held already, for another lost arm
+                outcome = f"the path stays held for {self._held_for[0]}: {note}"
+            elif ok and not attached:
                 outcome = f"{', '.join(rest)} {'carries' if len(rest) == 1 else 'carry'} on along the path: {note}"
             else:
                 if ok:  # the lost arm, still attached, is held by its driver: the path would drag it
