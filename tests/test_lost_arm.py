@@ -391,3 +391,61 @@ def test_three_arms_losing_an_iiwa_the_rest_cannot_carry_hold_the_box(tmp_path):
     dev = _deviation_from_the_path(tmp_path, "three_arm_load_sharing", overrides, core.path.changes)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 7.7 mm, 3.4 mm at the end
+
+
+@pytest.mark.slow
+def test_a_killed_arm_module_process_is_lost_by_its_liveliness_and_every_node_exits_without_the_driver(tmp_path):
+    """One process per node (lockstep transport, lost_after_steps 0: liveliness alone). The
+    left arm module is killed (SIGKILL) at t = 0.6 s: its contact_state's lease runs out and
+    the coordinator drops it within a second of wall time. Then the bridge is killed: the
+    coordinator and the right arm module each exit, code 0, driver_lost_s (3 s) later."""
+    import os
+    import signal
+    import subprocess
+
+    from conftest import REPO
+
+    plan = subprocess.run(
+        ["python", "-m", "coord_bringup.graph", "plan", scenario_path("two_arm_transport"), "--out", str(tmp_path),
+         "--no-record", "--set", "duration=3.0"],
+        capture_output=True, text=True, check=True, cwd=REPO,
+    ).stdout
+    params = dict(line.split("=", 1) for line in plan.splitlines() if "=" in line)["params"]
+    lib = os.path.join(REPO, "install", "lib")
+    nodes = {
+        "coordinator": ("coord_coordinator/coordinator", "-p", "lost_after_steps:=0"),
+        "left": ("coord_arm_module/arm_module", "-r", "__node:=arm_module_left"),
+        "right": ("coord_arm_module/arm_module", "-r", "__node:=arm_module_right"),
+        "bridge": ("coord_sim_bridge/sim_bridge", "-p", "command_timeout_s:=0.05"),
+    }
+    procs, logs = {}, {}
+    try:
+        for name, (exe, *args) in nodes.items():
+            logs[name] = tmp_path / f"{name}.log"
+            with open(logs[name], "w") as f:
+                procs[name] = subprocess.Popen(
+                    [os.path.join(lib, exe), "--ros-args", "--params-file", params, *args],
+                    stdout=f, stderr=subprocess.STDOUT, start_new_session=True,
+                )
+        end = time.monotonic() + 120
+        while "t = 0.60 s" not in logs["bridge"].read_text() and time.monotonic() < end:
+            time.sleep(0.02)
+        procs["left"].send_signal(signal.SIGKILL)
+        killed = time.monotonic()
+        while "left lost at" not in logs["coordinator"].read_text() and time.monotonic() < killed + 5:
+            time.sleep(0.01)
+        detected = time.monotonic() - killed
+        log = logs["coordinator"].read_text()
+        assert "left/contact_state: liveliness lost" in log and "lost liveliness (the arm module's process" in log
+        assert "holding the object where it is" in log
+        assert detected < 1.0, detected  # the 0.3 s lease; 0.29 s seen in a run by hand
+        procs["bridge"].send_signal(signal.SIGKILL)
+        assert procs["coordinator"].wait(timeout=15) == 0
+        assert procs["right"].wait(timeout=15) == 0
+        assert "driver lost: no /clock and no contact state for 3" in logs["coordinator"].read_text()
+        assert "driver lost: no joint state for 3" in logs["right"].read_text()
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
