@@ -191,7 +191,7 @@ def odom_fill(msg, ns: int, child: str, X: pin.SE3, twist: np.ndarray) -> None:
 def group_to_msg(msg, ns: int, status: dict[str, dict], levels: dict[str, int] | None = None) -> None:
     """/coordinator/group as diagnostic_msgs/DiagnosticArray: the stamp is the first
     step the membership applies to; one status per arm, `message` its status
-    (out | joining | cooperative | leaving), values can_leave, share_scale, note;
+    (out | joining | cooperative | leaving | lost), values can_leave, share_scale, note;
     `level` per arm from `levels` (OK when not given; coord_coordinator.health)."""
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
