@@ -5,7 +5,8 @@ the coordinator's first command), `cooperative` (44), `leaving` ((44) while its
 share ramps to zero). `hold` names the safe fallback law (joint PD), not a mode, and
 `grasp_hold` the fallback of an arm that carries the object when the coordinator
 stops: (44) about the grasp pose where it began, with the last F_s.
-The coordinator's view of an arm in the group: out, joining, cooperative, leaving.
+The coordinator's view of an arm in the group: out, joining, cooperative, leaving,
+and `lost` (out: its arm module stopped answering, docs/modes.md "A lost arm").
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ LEAVING = "leaving"
 HOLD = "hold"
 GRASP_HOLD = "grasp_hold"
 OUT = "out"
+LOST = "lost"  # out of the group: its arm module is gone (liveliness lost, or its stamps stale)
 
 ARM_MODES = (INDEPENDENT, JOINING, COOPERATIVE, LEAVING)
-GROUP_STATUSES = (OUT, JOINING, COOPERATIVE, LEAVING)
+GROUP_STATUSES = (OUT, JOINING, COOPERATIVE, LEAVING, LOST)
+IN_GROUP = (JOINING, COOPERATIVE, LEAVING)  # the statuses of a member
 START_MODES = (COOPERATIVE, INDEPENDENT)
