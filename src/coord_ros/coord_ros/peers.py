@@ -1,10 +1,25 @@
-"""Starting a loop: wait until every peer is seen, then let discovery settle."""
+"""Starting a loop: wait until every peer is seen, then let discovery settle; and
+telling when the driver has stopped (DriverWatch)."""
 
 from __future__ import annotations
 
 import time
 
 from rclpy.clock import Clock, ClockType
+
+from coord_ros.params import Param, nonnegative
+
+
+def driver_lost(signs: str) -> Param:
+    """`driver_lost_s`: exit once the driver has been silent this long (DriverWatch)."""
+    return Param(
+        "driver_lost_s",
+        "double",
+        3.0,
+        f"once the run has started, exit (code 0, one log line) when {signs} "
+        "for this long (wall time, s); 0: wait forever, saying so every 10 s",
+        nonnegative,
+    )
 
 
 def steady_clock() -> Clock:
@@ -35,6 +50,30 @@ class PeerGate:
             self.open = True
             return True
         return False
+
+
+class DriverWatch:
+    """Has the driver stopped? Fed with each sign of it (its /clock, its joint states, or
+    what they cause), in wall time: once the run has started, a silence longer than
+    `lost_s` is a lost driver (0: never; the node waits, and says so now and then)."""
+
+    def __init__(self, lost_s: float):
+        if lost_s < 0.0:
+            raise ValueError("lost_s must be >= 0 (0: wait forever)")
+        self.lost_s = lost_s
+        self.last: float | None = None  # wall time of the newest sign; None: the run has not started
+
+    def seen(self, now: float | None = None) -> None:
+        self.last = time.monotonic() if now is None else now
+
+    def silence(self, now: float | None = None) -> float:
+        """Seconds since the newest sign (0 before the run started)."""
+        if self.last is None:
+            return 0.0
+        return (time.monotonic() if now is None else now) - self.last
+
+    def lost(self, now: float | None = None) -> bool:
+        return self.lost_s > 0.0 and self.silence(now) > self.lost_s
 
 
 class TopicSpeakers:
