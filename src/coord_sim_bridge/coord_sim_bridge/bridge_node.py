@@ -87,9 +87,10 @@ PARAMETERS = NodeParameters(
         Param(
             "lockstep_wait_limit_s",
             "double",
-            60.0,
-            "lockstep: the longest wall time to wait for a present arm module's command (a stalled or "
-            "busy one; DDS notices a killed process after its participant lease, about 20 s)",
+            5.0,
+            "lockstep: the longest wall time to wait for a present arm module's command (a busy or "
+            "stalled one; DDS notices a killed process after its participant lease, about 20 s); "
+            "then it is not waited for until it answers again",
             positive,
         ),
         Param(
@@ -249,6 +250,7 @@ class SimBridgeNode(Node):
 
         self.missed_steps = 0
         self._waiting_step = -1
+        self.unresponsive: set[str] = set()  # lockstep: present arm modules silent past the wait limit
         self.rejections = Rejections(self.get_logger())
         self.diag_updater = NodeDiagnostics(  # /diagnostics at 1 Hz, and once more when done
             self,
@@ -309,8 +311,11 @@ class SimBridgeNode(Node):
         if self.timing == "lockstep" and not self.done and now - self._t_pub > self.command_timeout:
             missing = sorted(set(self.names) - self.received)
             # Wait on the data, not on the wall clock: a busy machine only delays a present
-            # arm module; step on without it once it is gone from the graph (or stalls too long).
-            present = [a for a in missing if self.cmd_sub[a].get_publisher_count() >= 1]
+            # arm module. One silent for lockstep_wait_limit_s is not waited for again until
+            # it answers (a killed process stays in the graph for DDS's participant lease).
+            present = [
+                a for a in missing if a not in self.unresponsive and self.cmd_sub[a].get_publisher_count() >= 1
+            ]
             waited = now - self._t_pub
             if present and waited < self.wait_limit:
                 if self._waiting_step != self.k:
@@ -322,6 +327,11 @@ class SimBridgeNode(Node):
                         f"(present; lockstep_wait_limit_s {self.wait_limit:g})"
                     )
                 return
+            for a in present:
+                self.unresponsive.add(a)
+                self.get_logger().error(
+                    f"{a}: no command for {waited:.1f} s (lockstep_wait_limit_s): not waited for until it answers"
+                )
             self.missed_steps += 1
             n = self._throttle("missed")
             if n:
@@ -358,6 +368,9 @@ class SimBridgeNode(Node):
             )
             return
         self.driver.on_command(arm, tau, self.published[arm])
+        if arm in self.unresponsive:
+            self.unresponsive.discard(arm)
+            self.get_logger().info(f"{arm}: answering again: waited for")
         if self.timing == "lockstep" and self.started and not self.done:
             self.received.add(arm)
             if self._all_in():
@@ -366,7 +379,7 @@ class SimBridgeNode(Node):
     def _all_in(self) -> bool:
         """Lockstep: every arm's command for the published state has come; an arm the
         watchdog holds (its commands stopped) is not waited for."""
-        return all(a in self.received or self.driver.tripped(a) for a in self.names)
+        return all(a in self.received or self.driver.tripped(a) or a in self.unresponsive for a in self.names)
 
     def _on_grasp(self, arm: str, req, resp):
         """The gripper (the cell's rules): close only near the grasp frame, or open."""
