@@ -148,7 +148,12 @@ def test_capacity_weights_spare_the_weaker_arm():
     # Through the sideways carry, where the UR5e reaches furthest (seen: even split
     # saturates 5 % of arm-steps by 4.5 s; capacity weights keep a 24 % margin).
     _, even = run(load_scenario(path), duration=4.5)
-    _, cap = run(load_scenario(path, ["distribution.weights=capacity"]), duration=4.5)
+    # P from capacities steps F_s at each update (by up to 14 N·m at a joint); the default
+    # torque slew limit (1 N·m per step) spreads each step over ~14 steps, and the shares
+    # then follow within 0.045 (docs/distribution.md). Measured here is the law (33) itself.
+    _, cap = run(
+        load_scenario(path, ["distribution.weights=capacity", "fault_response.torque_slew_Nm=20.0"]), duration=4.5
+    )
     assert even["torque_saturation_fraction"] > 0.0
     assert cap["torque_saturation_fraction"] == 0.0 and cap["torque_limit_margin_min"] > 0.1
     assert cap["load_share_measured"][2] < 0.25 < even["load_share_measured"][2]
