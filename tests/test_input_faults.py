@@ -13,7 +13,16 @@ from std_msgs.msg import Float64MultiArray
 
 from conftest import scenario_path
 from coord_bringup.graph import run_in_process
-from coord_ros.ros_io import COMMAND, CONTACT_STATE, CONTROL_QOS, STATE_QOS, WORLD_FRAME, group_to_msg, set_stamp
+from coord_ros.ros_io import (
+    COMMAND,
+    CONTACT_STATE,
+    CONTACT_STATE_QOS,
+    CONTROL_QOS,
+    STATE_QOS,
+    WORLD_FRAME,
+    group_to_msg,
+    set_stamp,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -104,8 +113,10 @@ def test_a_stranger_cannot_derail_the_carry(tmp_path):
             (1000, "/left/joint_states", JointState, CONTROL_QOS, future_joint_state),
             (1300, "/left/effort_controller/commands", Float64MultiArray, CONTROL_QOS, huge_effort),
             (1600, "/coordinator/group", DiagnosticArray, STATE_QOS, spoofed_group),
-            (1900, "/right/contact_state", JointState, CONTROL_QOS, far_contact),
-            (2200, "/right/contact_state", JointState, CONTROL_QOS, future_contacts),
+            # contact_state is subscribed with a liveliness lease: only a publisher offering
+            # one (as the arm module does) is matched at all.
+            (1900, "/right/contact_state", JointState, CONTACT_STATE_QOS, far_contact),
+            (2200, "/right/contact_state", JointState, CONTACT_STATE_QOS, future_contacts),
             (2500, "/left/command", JointState, CONTROL_QOS, huge_psi),
         ]
     )

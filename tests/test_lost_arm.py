@@ -270,7 +270,8 @@ def _kill_run(scenario, victim, kill_at, out, overrides, release_at=None):
         overrides,
         str(out),
         timeout_s=600,
-        extra={"sim_bridge": {"command_timeout_s": 0.02}},  # lockstep waits this long for the dead module
+        # How long lockstep waits for the dead module (it stays in the graph: removed, not destroyed).
+        extra={"sim_bridge": {"command_timeout_s": 0.02, "lockstep_wait_limit_s": 0.02}},
         inspect=seen.update,
         during=during,
     )
@@ -416,7 +417,7 @@ def test_a_killed_arm_module_process_is_lost_by_its_liveliness_and_every_node_ex
         "coordinator": ("coord_coordinator/coordinator", "-p", "lost_after_steps:=0"),
         "left": ("coord_arm_module/arm_module", "-r", "__node:=arm_module_left"),
         "right": ("coord_arm_module/arm_module", "-r", "__node:=arm_module_right"),
-        "bridge": ("coord_sim_bridge/sim_bridge", "-p", "command_timeout_s:=0.05"),
+        "bridge": ("coord_sim_bridge/sim_bridge", "-p", "command_timeout_s:=0.05", "-p", "lockstep_wait_limit_s:=0.05"),
     }
     procs, logs = {}, {}
     try:

@@ -33,7 +33,7 @@ from coord_common.stamps import seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_coordinator.health import coordinator_health, group_levels
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder
-from coord_ros.command_liveliness import COMMAND_PUB_QOS
+from coord_ros.command_liveliness import COMMAND_PUB_QOS, publisher_in_this_participant
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -147,6 +147,8 @@ class CoordinatorNode(Node):
         # Who may speak (docs/safety.md): each arm's own module, one gripper per arm.
         self._speakers: dict[str, TopicSpeakers] = {}
         self._contact_topic = {a: topic(a, "contact_state") for a in self.names}
+        self._contact_sub: dict = {}
+        self.ignored_local_losses = 0  # liveliness losses of a publisher in this process (not a death)
         for a in self.names:
             sub = self.create_subscription(
                 JointState,
@@ -157,6 +159,7 @@ class CoordinatorNode(Node):
                 event_callbacks=SubscriptionEventCallbacks(liveliness=lambda info, a=a: self._on_liveliness(a, info)),
             )
             self._speakers[topic(a, "contact_state")] = TopicSpeakers(self, sub)
+            self._contact_sub[a] = sub
         for a in self.names:  # capacities: P (33) when configured so, and the leave check always
             module = f"arm_module_{a}"
             sub = self.create_subscription(
@@ -269,6 +272,9 @@ class CoordinatorNode(Node):
     def _on_liveliness(self, arm: str, info) -> None:
         """DDS liveliness of the arm module's contact_state publisher (coord_ros.ros_io.CONTACT_STATE_QOS)."""
         was, alive = self.core.alive[arm], info.alive_count > 0
+        if not alive and publisher_in_this_participant(self, self._contact_sub[arm]):
+            self.ignored_local_losses += 1  # one process: a silent live publisher is reported lost
+            return
         self.core.on_liveliness(arm, alive)
         if was and not alive:
             self.get_logger().warning(f"{arm}/contact_state: liveliness lost (no live publisher)")

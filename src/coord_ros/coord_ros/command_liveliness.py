@@ -87,14 +87,7 @@ class PublisherLiveliness:
             self._set_lost(how)
 
     def _publisher_in_this_participant(self) -> bool:
-        """Is a publisher of the topic in our own DDS participant (this process's context)?"""
-        topic, node = self.sub.topic_name, self._node
-        mine = [
-            bytes(i.endpoint_gid)[:12]
-            for i in node.get_subscriptions_info_by_topic(topic)
-            if i.node_name == node.get_name() and i.node_namespace == node.get_namespace()
-        ]
-        return bool(mine) and any(bytes(i.endpoint_gid)[:12] in mine for i in node.get_publishers_info_by_topic(topic))
+        return publisher_in_this_participant(self._node, self.sub)
 
     def poll(self) -> None:
         n = self.sub.get_publisher_count()
@@ -113,3 +106,15 @@ class PublisherLiveliness:
         self.alive = False
         self.lost_count += 1
         self._on_lost(how)
+
+
+def publisher_in_this_participant(node, sub) -> bool:
+    """Is a publisher of `sub`'s topic in our own DDS participant (this process's context)?
+    There a "not alive" liveliness event does not mean a dead peer (module docstring)."""
+    topic = sub.topic_name
+    mine = [
+        bytes(i.endpoint_gid)[:12]
+        for i in node.get_subscriptions_info_by_topic(topic)
+        if i.node_name == node.get_name() and i.node_namespace == node.get_namespace()
+    ]
+    return bool(mine) and any(bytes(i.endpoint_gid)[:12] in mine for i in node.get_publishers_info_by_topic(topic))
