@@ -83,7 +83,7 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
     env = {**os.environ, "COORD_STATS_DIR": stats}
     t0 = time.monotonic()
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
-    if res.returncode != 0:
+    if res.returncode not in (0, 1):  # 1: the run worked, its verdict failed (recorded below)
         raise RuntimeError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr[-2000:]}")
     with open(os.path.join(out_dir, "logs", "sim_bridge.json")) as f:
         sim = json.load(f)
@@ -121,6 +121,7 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
             rms_orientation_error_rad=rep["rms_orientation_error_rad"],
             torque_saturation_fraction=rep["torque_saturation_fraction"],
             real_time_factor=rep["real_time_factor"],
+            verdict_passed=rep.get("verdict", {}).get("passed"),
         )
     return r
 
