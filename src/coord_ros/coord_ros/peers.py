@@ -119,7 +119,12 @@ class TopicSpeakers:
 
     def _judge(self, n: int) -> bool:
         infos = self.node.get_publishers_info_by_topic(self.sub.topic_name)
-        self.speakers = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        # A publisher whose node is not discovered yet is named _NODE_NAME_UNKNOWN_: not
+        # known yet, judged again at the next message (at start-up the owner's first
+        # transient-local notice can come before its name).
+        self.speakers = sorted(
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos if i.node_name != "_NODE_NAME_UNKNOWN_"
+        )
         if len(self.speakers) == n:  # the graph has caught up with the match count: final
             self._count = n
         if n > 1:
