@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 
 from coord_ros.ros_io import (
     COMMAND,
@@ -17,11 +17,13 @@ from coord_ros.ros_io import (
     contact_state_fill,
     msg_to_command,
     msg_to_contact_state,
+    msg_to_path_time,
+    path_time_fill,
 )
 
 
 def wire(msg):
-    return deserialize_message(serialize_message(msg), JointState)
+    return deserialize_message(serialize_message(msg), type(msg))
 
 
 def test_contact_state_round_trips_exactly(rng):
@@ -40,12 +42,23 @@ def test_contact_state_round_trips_exactly(rng):
 def test_command_round_trips_exactly(rng):
     psi, f_s = rng.normal(size=6), rng.normal(size=6) * 100
     m = JointState()
-    command_fill(m, 42, psi, f_s)
-    ns, psi2, f2 = msg_to_command(wire(m))
-    assert ns == 42
+    command_fill(m, 42, psi, f_s, 3.25)
+    ns, psi2, f2, path_t = msg_to_command(wire(m))
+    assert ns == 42 and path_t == 3.25
     np.testing.assert_array_equal(psi2, psi)
     np.testing.assert_array_equal(f2, f_s)
     assert tuple(m.name) == COMMAND
+
+
+@pytest.mark.parametrize("state", ["idle", "commanded", "held"])
+def test_a_path_time_round_trips_and_an_unknown_state_is_refused(state):
+    m = TimeReference()
+    path_time_fill(m, state, 1_234_567_890_123, 4.567)
+    got_state, ns, path_t = msg_to_path_time(wire(m))
+    assert (got_state, ns) == (state, 1_234_567_890_123) and abs(path_t - 4.567) < 1e-9
+    m.source = "running"
+    with pytest.raises(ValueError, match="source 'running'"):
+        msg_to_path_time(m)
 
 
 @pytest.mark.parametrize(

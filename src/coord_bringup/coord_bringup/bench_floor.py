@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder, encode_float64_array
 from coord_ros.node_main import make_executor
-from coord_ros.ros_io import CONTROL_QOS, command_encoder, contact_state_encoder, topic
+from coord_ros.ros_io import COMMAND, CONTROL_QOS, command_encoder, contact_state_encoder, topic
 
 N_JOINTS = 7
 DT_NS = 1_000_000
@@ -105,7 +105,7 @@ def arm(node, ex, name: str, steps: int) -> dict:
 
 def coordinator(node, ex, arms: list[str], steps: int) -> dict:
     pubs = {a: node.create_publisher(JointState, topic(a, "command"), CONTROL_QOS) for a in arms}
-    cmd, zeros = command_encoder(), [0.0] * 12
+    cmd, zeros = command_encoder(), [0.0] * len(COMMAND)
     decoders = {a: JointStateDecoder() for a in arms}
     pending: dict[int, set[str]] = {}
     done = [0]

@@ -186,9 +186,9 @@ class DirectGraph:
             fi = np.zeros(6 * len(self.names))
             for i, a in enumerate(members):
                 psi, f_s = out.psi[6 * i : 6 * i + 6], out.f_s[6 * i : 6 * i + 6]
-                self.evaluator.add_command(stamps[a], a, f_s)
+                self.evaluator.add_command(stamps[a], a, f_s, self.coordinator.path_time)
                 fi[6 * self.names.index(a) : 6 * self.names.index(a) + 6] = out.f_internal[6 * i : 6 * i + 6]
-                res = self.arms[a].on_command(stamps[a], psi, f_s)
+                res = self.arms[a].on_command(stamps[a], psi, f_s, self.coordinator.path_time)
                 self._publish_mode(a)
                 if res is not None:
                     results[a] = res

@@ -154,8 +154,8 @@ def evaluate_run(
         elif kind == "wrench":
             ev.add_grasp_wrench(stamp, arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
         elif kind == "command":
-            ns, _, f_s = decode_command(decoders[arm], msg)
-            ev.add_command(smap(ns) if smap else ns, arm, f_s)
+            ns, _, f_s, path_t = decode_command(decoders[arm], msg)
+            ev.add_command(smap(ns) if smap else ns, arm, f_s, path_t)
         elif kind == "fi":
             ev.add_internal_force(stamp, np.asarray(msg.position, dtype=float))
         elif kind == "group":
@@ -211,6 +211,8 @@ def evaluate_run(
     sim = _sim_stats(out_dir, ev)
     sim["arm_modules"] = {a: _arm_counters(kv) for a, kv in arm_status.items()}
     report = build_report(scenario, ev, runner, sim, switches, events, recording, failures=failures or ())
+    if abs(ev.path_delay_s) > 1e-9:  # a held or resumed path: x_d as commanded (path_t of the commands)
+        report["path_delay_s"] = round(ev.path_delay_s, 6)
     if lost:  # an arm lost mid-run (docs/modes.md): which, when, what was done
         report["lost_arms"] = lost
         report["path_holds"] = holds

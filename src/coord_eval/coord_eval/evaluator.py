@@ -52,6 +52,11 @@ class Evaluator:
         self._fs: dict[int, dict[str, np.ndarray]] = {}
         self._fi: dict[int, np.ndarray] = {}
         self._fi_last = np.zeros(6 * self.k)
+        # The coordinator's path time by command stamp: a held or resumed path (a lost arm, a
+        # coordinator restarted) is evaluated against x_d as commanded, not the run's clock.
+        self._path_t: dict[int, float] = {}
+        self._period_ns = scenario.coordinator.period_steps * self.dt_ns
+        self.path_delay_s = 0.0  # run time minus path time at the last sample
         self.last_ns = -1
         self.latest_truth_ns = -1
         start = tuple(a for a in self.names if scenario.arms[a].start_mode == COOPERATIVE)
@@ -126,9 +131,27 @@ class Evaluator:
         """The wrench arm's grasp applies to the object at stamp ns (measured)."""
         self._wrench.setdefault(ns, {})[arm] = wrench
 
-    def add_command(self, ns: int, arm: str, f_s: np.ndarray) -> None:
-        """F_s,i the coordinator computed from the state of stamp ns."""
+    def add_command(self, ns: int, arm: str, f_s: np.ndarray, path_t: float | None = None) -> None:
+        """F_s,i the coordinator computed from the state of stamp ns (and the path time it
+        sampled x_d at, when known)."""
         self._fs.setdefault(ns, {})[arm] = f_s
+        if path_t is not None:
+            self._path_t[ns] = path_t
+
+    def _path_time_at(self, ns: int, t: float) -> float:
+        """The path time of stamp ns: the commands' (advanced at the run's rate up to the
+        coordinator's period, then standing where the last command left it), or t itself
+        while the path runs on the run's clock."""
+        before = [k for k in self._path_t if k <= ns]
+        if not before:
+            return t
+        c = max(before)
+        for old in [k for k in before if k < c]:
+            del self._path_t[old]
+        ahead = self._path_t[c] + seconds(ns - c)
+        if abs(ahead - t) < 1e-9:
+            return t
+        return ahead if ns - c < self._period_ns else self._path_t[c]
 
     def add_internal_force(self, ns: int, f_internal: np.ndarray) -> None:
         """F_Ic commanded at stamp ns (6 per scenario arm, zero outside the group)."""
@@ -248,19 +271,21 @@ class Evaluator:
         self._fi_last = fi
         attached = np.array([self._attached_at(a, ns) for a in self.names])
         t = seconds(ns)
+        tp = self._path_time_at(ns, t)
+        self.path_delay_s = t - tp
         evaluate_sample(
             self.log,
             t,
             X,
             self.truth,
-            self.traj.sample(t),
+            self.traj.sample(tp),
             W,
             F_cmd,
             fi,
             attached=attached,
             torque_step=self._steps.pop(ns, np.nan),
             joint_pos=qj,
-            joint_des=None if self.joint_traj is None else self.joint_traj.sample(t).position,
+            joint_des=None if self.joint_traj is None else self.joint_traj.sample(tp).position,
         )
         for old in [k for k in self._steps if k < ns]:
             del self._steps[old]

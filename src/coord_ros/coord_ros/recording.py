@@ -120,11 +120,16 @@ class Recorder:
         self, directory: str | os.PathLike, node_name: str, flush_every: int = 500, flush_bytes: int = 1 << 20
     ):
         os.makedirs(directory, exist_ok=True)
+        # A node restarted within the run (a coordinator brought back) adds a part of its own.
         self.path = os.path.join(os.fspath(directory), part_file_name(node_name))
+        restart = 1
+        while os.path.exists(self.path):
+            restart += 1
+            self.path = os.path.join(os.fspath(directory), part_file_name(f"{node_name}.{restart}"))
         self.node_name = node_name
         self.flush_every = max(1, int(flush_every))
         self.flush_bytes = max(1, int(flush_bytes))
-        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         self._buf: list[bytes] = [MAGIC]
         self._pending = 0
         self._bytes = len(MAGIC)

@@ -22,6 +22,7 @@ Mode switching (docs/modes.md):
   <arm>/set_cooperative             std_srvs/SetBool             coordinator service (it decides the group)
   <arm>/tool_target                 geometry_msgs/PoseStamped    -> arm module (independent mode)
   <arm>/mode                        std_msgs/String              arm module, transient local depth 1
+  <arm>/path_time                   sensor_msgs/TimeReference    arm module, transient local depth 1 (modes.PATH_STATES)
   <arm>/grasp_state                 std_msgs/Bool                bridge (the gripper), transient local depth 1
   coordinator/group                 diagnostic_msgs/DiagnosticArray  coordinator, transient local depth 1
   sequencer/events                  diagnostic_msgs/DiagnosticArray  sequencer, transient local depth 100
@@ -35,6 +36,7 @@ import pinocchio as pin
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
+from coord_common.modes import PATH_STATES
 from coord_common.se3 import all_finite, pose_from_wire, pose_to_wire
 from coord_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 
@@ -232,7 +234,11 @@ def msg_to_group(msg) -> tuple[int, dict[str, dict]]:
 # send and take them as CDR bytes (coord_ros.cdr): the typed helpers below are for
 # tools and tests.
 CONTACT_STATE = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz")
-COMMAND = ("psi_x", "psi_y", "psi_z", "psi_rx", "psi_ry", "psi_rz", "f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
+# path_t: the path time x_d was sampled at for the step (coord_common.path_clock), which an arm
+# module reports when its coordinator is lost, so that a restarted one resumes from there.
+COMMAND = (
+    "psi_x", "psi_y", "psi_z", "psi_rx", "psi_ry", "psi_rz", "f_x", "f_y", "f_z", "m_x", "m_y", "m_z", "path_t"
+)
 
 
 def contact_state_encoder() -> JointStateEncoder:
@@ -260,11 +266,11 @@ def parse_contact_state(frame: str, names, position) -> tuple[pin.SE3, np.ndarra
     return pose_from_wire(p[:3], p[3:7]), p[7:]
 
 
-def parse_command(frame: str, names, position) -> tuple[np.ndarray, np.ndarray]:
-    """(psi, f_s); ValueError on a wrong layout or frame (values are the core's to check)."""
+def parse_command(frame: str, names, position) -> tuple[np.ndarray, np.ndarray, float]:
+    """(psi, f_s, path_t); ValueError on a wrong layout or frame (values are the core's to check)."""
     _check_layout(frame, names, position, COMMAND, "command")
     p = np.asarray(position, dtype=float)
-    return p[:6], p[6:]
+    return p[:6], p[6:12], float(p[12])
 
 
 def decode_contact_state(decoder: JointStateDecoder, data: bytes) -> tuple[int, pin.SE3, np.ndarray]:
@@ -280,7 +286,7 @@ def decode_contact_state(decoder: JointStateDecoder, data: bytes) -> tuple[int, 
     return ns, pose_from_wire(position[:3], position[3:7]), position[7:]
 
 
-def decode_command(decoder: JointStateDecoder, data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
+def decode_command(decoder: JointStateDecoder, data: bytes) -> tuple[int, np.ndarray, np.ndarray, float]:
     try:
         ns, frame, names, position, _, _ = decoder.decode(data)
     except CdrError as exc:
@@ -288,7 +294,7 @@ def decode_command(decoder: JointStateDecoder, data: bytes) -> tuple[int, np.nda
     if not decoder.same_layout(names):
         _check_layout(frame, names, position, COMMAND, "command")
         decoder.checked = names
-    return ns, position[:6], position[6:]
+    return ns, position[:6], position[6:12], float(position[12])
 
 
 def _check_layout(frame: str, names, position, expected: tuple[str, ...], what: str) -> None:
@@ -310,15 +316,36 @@ def msg_to_contact_state(msg) -> tuple[int, pin.SE3, np.ndarray]:
     return (stamp_ns(msg.header.stamp), *parse_contact_state(msg.header.frame_id, msg.name, msg.position))
 
 
-def command_fill(msg, ns: int, psi: np.ndarray, f_s: np.ndarray) -> None:
+# <arm>/path_time (docs/interfaces.md): `source` one of coord_common.modes.PATH_STATES;
+# `time_ref` the path time of the last command used and header.stamp that command's stamp.
+
+
+def path_time_fill(msg, state: str, stamp: int = 0, path_t: float = 0.0) -> None:
+    if state not in PATH_STATES:
+        raise ValueError(f"path time state {state!r}: one of {', '.join(PATH_STATES)}")
+    set_stamp(msg.header.stamp, stamp)
+    msg.header.frame_id = ""
+    ns = int(round(path_t * 1e9))
+    msg.time_ref.sec, msg.time_ref.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    msg.source = state
+
+
+def msg_to_path_time(msg) -> tuple[str, int, float]:
+    """(state, stamp of the last command used, its path time); ValueError on an unknown state."""
+    if msg.source not in PATH_STATES:
+        raise ValueError(f"source {msg.source!r}: expected one of {', '.join(PATH_STATES)}")
+    return msg.source, stamp_ns(msg.header.stamp), msg.time_ref.sec + msg.time_ref.nanosec * 1e-9
+
+
+def command_fill(msg, ns: int, psi: np.ndarray, f_s: np.ndarray, path_t: float = 0.0) -> None:
     """A typed command (tools, tests)."""
     set_stamp(msg.header.stamp, ns)
     msg.header.frame_id = WORLD_FRAME
     msg.name = list(COMMAND)
-    msg.position = [*np.asarray(psi, dtype=float).tolist(), *np.asarray(f_s, dtype=float).tolist()]
+    msg.position = [*np.asarray(psi, dtype=float).tolist(), *np.asarray(f_s, dtype=float).tolist(), float(path_t)]
 
 
-def msg_to_command(msg) -> tuple[int, np.ndarray, np.ndarray]:
+def msg_to_command(msg) -> tuple[int, np.ndarray, np.ndarray, float]:
     return (stamp_ns(msg.header.stamp), *parse_command(msg.header.frame_id, msg.name, msg.position))
 
 
