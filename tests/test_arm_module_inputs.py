@@ -60,10 +60,11 @@ def test_lockstep_uses_the_previous_steps_command_and_waits_for_it(core):
     assert res is not None and res.mode == "cooperative"
     assert core.on_joint_state(DT, q, v) is not None  # command(0) is there: no wait
     assert core.on_joint_state(2 * DT, q, v) is None  # command(1) is not
-    core.on_command(2 * DT, np.ones(6), np.zeros(6))  # a newer one does not stand in for it
-    assert core.pending is not None
-    res = core.on_command(DT, np.ones(6), np.zeros(6))
+    # A newer one stands in: one publisher's commands arrive in order, so command(1) will not
+    # come (a coordinator restarted mid-run answers from the states it has seen on).
+    res = core.on_command(2 * DT, np.ones(6), np.zeros(6))
     assert res is not None and core.pending is None
+    assert core.on_command(DT, np.ones(6), np.zeros(6)) is None  # late: kept, answers nothing
     assert core.on_joint_state(3 * DT, q, v).mode == "cooperative"  # command(2), stored before
     # No command at all after the (optional) wall-clock backstop: a grasping arm holds its grasp.
     assert core.on_joint_state(4 * DT, q, v) is None

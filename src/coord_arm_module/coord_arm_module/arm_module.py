@@ -25,6 +25,7 @@ tool pose in independent mode.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,7 +114,7 @@ class ArmModuleCore:
         self.prev_state_ns: int | None = None
         self.pending: tuple[int, np.ndarray, np.ndarray] | None = None  # a state waiting for its command
         self.wanted_ns: int | None = None  # stamp of the command the pending state needs
-        self.commands: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # stamp -> (psi, f_s)
+        self.commands: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}  # stamp -> (psi, f_s, path_t)
         self.q_hold: np.ndarray | None = None
         self.tau_m = np.zeros(self.model.n)  # the arm's own part of the last torque (32)
         self.mode = HOLD  # the law of the last step
@@ -133,7 +134,9 @@ class ArmModuleCore:
         self.stamps = StampGuard(self.dt_ns, checks)
         self.joint_bounds = JointStateBounds(self.model, checks)
         self.torque_factor = checks.torque_reject_factor
-        self._plausible_command: tuple[np.ndarray, np.ndarray] | None = None  # the last one used
+        self._plausible_command: tuple[np.ndarray, np.ndarray, float] | None = None  # the last one used
+        # (stamp, path time) of the last command used: where a restarted coordinator resumes.
+        self.applied_path_time: tuple[int, float] | None = None
         self.rejected_commands = 0  # commands whose torque was implausible (the last plausible one used)
         # Faults (docs/safety.md): the slew limit on every torque commanded, and the grasp hold.
         faults = scenario.fault_response
@@ -158,10 +161,13 @@ class ArmModuleCore:
         or τ − g(q) when the robot compensates gravity itself (`hardware.gravity_compensated`)."""
         return self.hardware.to_driver(tau, self.model.q)
 
-    def on_command(self, stamp_ns: int, psi: np.ndarray, f_s: np.ndarray) -> StepResult | None:
-        """Store the coordinator's output; returns a torque if a state was waiting for it."""
+    def on_command(self, stamp_ns: int, psi: np.ndarray, f_s: np.ndarray, path_t: float = 0.0) -> StepResult | None:
+        """Store the coordinator's output; returns a torque if a state was waiting for it.
+        The first command after the coordinator was lost makes lockstep wait for it again."""
         if psi.shape != (6,) or f_s.shape != (6,) or not (all_finite(psi) and all_finite(f_s)):
             raise InputError("coordinator command: psi and f_s must be 6 finite values")
+        if not (math.isfinite(path_t) and path_t >= 0.0):
+            raise InputError(f"coordinator command: path_t {path_t!r} is not a finite time >= 0")
         if self.last_state_ns is not None and stamp_ns > self.last_state_ns:
             raise InputError(
                 f"coordinator command stamped {stamp_ns} ns is from the future "
@@ -169,14 +175,17 @@ class ArmModuleCore:
             )
         if stamp_ns in self.commands:  # one command per stamp: a second never displaces the first
             raise InputError(f"a second coordinator command stamped {stamp_ns} ns (the first is kept)")
-        self.commands[stamp_ns] = (psi, f_s)
+        self.commands[stamp_ns] = (psi, f_s, float(path_t))
+        self.coordinator_alive = True  # it answers: wait for it again (lockstep)
         if self.control_mode == JOINING:
             self._set_mode(COOPERATIVE)  # the coordinator has taken this arm in
         # Only the newest few are ever needed.
         if len(self.commands) > 8:
             for k in sorted(self.commands)[:-8]:
                 del self.commands[k]
-        if self.pending is not None and self.wanted_ns == stamp_ns:
+        # A newer command than the awaited one: that one will not come (one publisher's commands
+        # arrive in order; a restarted coordinator starts from the states it has seen).
+        if self.pending is not None and self.wanted_ns <= stamp_ns:
             ns, q, v = self.pending
             self.pending = None
             return self._out(self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns))
@@ -353,8 +362,9 @@ class ArmModuleCore:
         return self._out(self._coordinator_silent(q, v, COORDINATOR_LOST))
 
     def on_coordinator_alive(self) -> None:
-        """The coordinator's command publisher is alive (again): wait for its commands."""
-        self.coordinator_alive = True
+        """The coordinator's command publisher is alive (again). Lockstep waits for it once a
+        command has come (on_command): a coordinator that starts mid-run answers the states it
+        sees from then on, not the one a waiting arm would want."""
 
     # ------------------------------------------------------------------ laws
     def contact_state(self):
@@ -362,7 +372,7 @@ class ArmModuleCore:
         return self.model.tool_pose, self.model.tool_twist
 
     def _compute(self, ns: int, q, v, cmd, cmd_ns: int | None = None) -> StepResult:
-        psi, f_s = cmd
+        psi, f_s, _ = cmd
         if cmd_ns is not None:
             age = round((ns - cmd_ns) / self.dt_ns)
             self.command_ages[age] = self.command_ages.get(age, 0) + 1
@@ -377,7 +387,7 @@ class ArmModuleCore:
                 res = self._hold(q, v, "no plausible coordinator command yet")
                 res.rejected = rejected
                 return res
-            psi, f_s = self._plausible_command
+            psi, f_s, _ = self._plausible_command
             tau, tau_m = arm_torques(self.model, psi, f_s, self.posture)
             if torque_plausible(tau, self.model.torque_limits, self.torque_factor) is not None:
                 res = self._hold(q, v, "the last plausible command is no longer plausible here")
@@ -385,6 +395,8 @@ class ArmModuleCore:
                 return res
         else:
             self._plausible_command = cmd
+            if cmd_ns is not None:
+                self.applied_path_time = (cmd_ns, cmd[2])
         self.tau_m = tau_m
         self.mode = COOPERATIVE
         return StepResult(tau, COOPERATIVE, rejected=rejected)

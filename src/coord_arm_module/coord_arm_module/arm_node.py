@@ -7,7 +7,9 @@ names it in the scenario). On each <arm>/joint_states it publishes
 
 It watches the coordinator's liveliness on <arm>/command (coord_ros.command_liveliness):
 in lockstep it waits for the coordinator's output as long as the coordinator is
-alive, and holds the grasp once it is lost (docs/safety.md).
+alive, and holds the grasp once it is lost (docs/safety.md). On <arm>/path_time
+(latched) it says where along the path it holds, so that a coordinator started anew
+resumes from there (docs/modes.md, "A coordinator restarted").
 """
 
 from __future__ import annotations
@@ -19,13 +21,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.task import Future
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Bool, Float64MultiArray, String
 
 from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, StepResult
 from coord_arm_module.health import arm_module_health
 from coord_common.cell import initial_joint_positions
-from coord_common.modes import GRASP_HOLD, HOLD
+from coord_common.modes import GRASP_HOLD, HOLD, PATH_COMMANDED, PATH_HELD, PATH_IDLE
 from coord_ros.cdr import CdrError, Float64ArrayEncoder, JointStateDecoder
 from coord_ros.command_liveliness import PublisherLiveliness
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
@@ -56,6 +58,7 @@ from coord_ros.ros_io import (
     decode_command,
     msg_to_group,
     msg_to_pose,
+    path_time_fill,
     set_stamp,
     topic,
     vec6_to_msg,
@@ -151,6 +154,10 @@ class ArmModuleNode(Node):
         self.mode_pub = self.create_publisher(String, topic(a, "mode"), STATE_QOS)
         self._published_mode = None
         self._publish_mode()
+        self.path_time_pub = self.create_publisher(TimeReference, topic(a, "path_time"), STATE_QOS)
+        self._rec_path_time = rec.channel(topic(a, "path_time"), TimeReference, STATE_QOS)
+        self.path_time_state = ""
+        self._publish_path_time(PATH_IDLE)
         self.create_subscription(PoseStamped, topic(a, "tool_target"), self._on_target, CONTROL_QOS)
         grasp_sub = self.create_subscription(Bool, topic(a, "grasp_state"), self._on_grasp_state, STATE_SUB_QOS)
         group_sub = self.create_subscription(DiagnosticArray, "coordinator/group", self._on_group, STATE_SUB_QOS)
@@ -188,15 +195,27 @@ class ArmModuleNode(Node):
         ):
             self._send(self.core.on_timeout())
 
+    def _publish_path_time(self, state: str) -> None:
+        """<arm>/path_time: idle, commanded, or held at the path time of the last command used."""
+        msg = TimeReference()
+        stamp, path_t = self.core.applied_path_time or (0, 0.0)
+        if state == PATH_HELD and self.core.applied_path_time is None:
+            state = PATH_IDLE  # no command was ever used: nothing to resume
+        path_time_fill(msg, state, stamp, path_t)
+        self.path_time_pub.publish(msg)
+        self.rec.record(self._rec_path_time, msg, self.core.last_state_ns or 0)
+        self.path_time_state = state
+
     def _on_coordinator_lost(self, how: str) -> None:
         hold = "holding the grasp" if self.core.can_hold_grasp() else "holding the joints"
         self.get_logger().error(f"coordinator lost ({how}): {hold} until its commands return")
+        self._publish_path_time(PATH_HELD)
         if self.core.lockstep:
             self._send(self.core.on_coordinator_lost())
 
     def _on_coordinator_alive(self) -> None:
         if self.coordinator.lost_count:
-            self.get_logger().info("coordinator alive again: waiting for its commands")
+            self.get_logger().info("coordinator alive again: holding until its first command")
         self.core.on_coordinator_alive()
 
     # ------------------------------------------------------------------ modes
@@ -280,11 +299,13 @@ class ArmModuleNode(Node):
         if not self._spoken_by_owner(self._command_speakers, self._command_in_topic, "the last safe command stays"):
             return
         try:
-            ns, psi, f_s = decode_command(self._command_decoder, data)
-            res = self.core.on_command(ns, psi, f_s)
+            ns, psi, f_s, path_t = decode_command(self._command_decoder, data)
+            res = self.core.on_command(ns, psi, f_s, path_t)
         except (InputError, ValueError) as exc:
             self._reject(self._command_in_topic, exc)
             return
+        if self.path_time_state != PATH_COMMANDED:
+            self._publish_path_time(PATH_COMMANDED)
         self._publish_mode()
         self._send(res)
 

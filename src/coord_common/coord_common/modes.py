@@ -24,3 +24,10 @@ ARM_MODES = (INDEPENDENT, JOINING, COOPERATIVE, LEAVING)
 GROUP_STATUSES = (OUT, JOINING, COOPERATIVE, LEAVING, LOST)
 IN_GROUP = (JOINING, COOPERATIVE, LEAVING)  # the statuses of a member
 START_MODES = (COOPERATIVE, INDEPENDENT)
+
+# What an arm module says of the coordinator's path (<arm>/path_time), for a coordinator
+# that starts mid-run (docs/modes.md, "A coordinator restarted").
+PATH_IDLE = "idle"  # no coordinator command used yet: a coordinator starts the path from 0
+PATH_COMMANDED = "commanded"  # commanded now: another coordinator may not take over
+PATH_HELD = "held"  # its coordinator was lost: the grasp is held at the path time of the last command
+PATH_STATES = (PATH_IDLE, PATH_COMMANDED, PATH_HELD)

@@ -13,6 +13,13 @@ the group at once and no longer waited for. If the rest can carry the load (the
 leave check's capacity test), they carry on along the path; if not, the path is
 held where it is (coord_common.path_clock) and every remaining arm stays in
 (docs/modes.md, "A lost arm").
+
+A coordinator that starts mid-run (a restart) must not begin the path anew: with
+`await_path_times`, it computes nothing until each needed arm has said (its
+<arm>/path_time) whether it was idle or holds its grasp where a lost coordinator left
+it; then it starts the path at the held path time, at rest, and resumes it over
+RESUME_RAMP_S (docs/modes.md, "A coordinator restarted"). It never starts while an arm
+says another coordinator commands it.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ import pinocchio as pin
 from coord_common.config import Scenario
 from coord_common.distribution import capacity_weights, weighted_pinv
 from coord_common.input_checks import ContactStateBounds, StampGuard
-from coord_common.modes import COOPERATIVE, LOST
+from coord_common.modes import COOPERATIVE, LOST, PATH_COMMANDED, PATH_HELD, PATH_STATES
 from coord_common.object_model import ObjectModel
 from coord_common.path_clock import PathClock
 from coord_common.stamps import StepClock, seconds
@@ -41,12 +48,19 @@ from coord_coordinator.sync import StepSync
 
 LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
+UNHEARD_AFTER_S = 1.0  # a member not heard of at all is lost after this much of the others' time
 RESUME_RAMP_S = 1.0  # a held path resumes from rest, its rate rising to 1 over this (PathClock.resume)
 JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
 
 class CoordinatorCore:
-    def __init__(self, scenario: Scenario, state_source: str = "contact_odom", lost_after_steps: int = 0):
+    def __init__(
+        self,
+        scenario: Scenario,
+        state_source: str = "contact_odom",
+        lost_after_steps: int = 0,
+        await_path_times: bool = False,
+    ):
         self.scenario = scenario
         self.all_arms = scenario.arm_names
         tree = scenario.object.tree
@@ -101,6 +115,13 @@ class CoordinatorCore:
         self.fault_log: list[str] = []  # lines for the node to log (and drain)
         self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
         self.input_rejections: list[tuple[str, str]] = []  # (topic, why), for the node to log and drain
+        # A start mid-run (module docstring): each arm's (state, stamp, path time), and the decision.
+        self.await_path_times = await_path_times
+        self.path_times: dict[str, tuple[str, int, float]] = {}
+        self.started = not await_path_times
+        self._resume_from: float | None = None
+        self.resumed: dict | None = None  # {time, path_time, arms}: the path taken over from held grasps
+        self.notices: list[str] = []  # lines for the node to log at info level (and drain)
         # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
         # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
         self.measured = [
@@ -212,6 +233,49 @@ class CoordinatorCore:
             )
         return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
+    # ------------------------------------------------------------------ a start mid-run
+    @property
+    def path_time(self) -> float:
+        """The path time x_d was sampled at in the last step (the run's time while the path runs)."""
+        return self._last_t
+
+    def on_path_time(self, arm: str, state: str, stamp: int, path_t: float) -> CoordinatorOutput | None:
+        """An arm's <arm>/path_time; before the start, it may complete the start's decision."""
+        if arm not in self.all_arms:
+            raise ValueError(f"unknown arm {arm!r}")
+        if state not in PATH_STATES:
+            raise ValueError(f"path time state {state!r}")
+        if not (np.isfinite(path_t) and path_t >= 0.0):
+            raise ValueError(f"path time {path_t!r} is not a finite time >= 0")
+        self.path_times[arm] = (state, stamp, float(path_t))
+        return None if self.started else self._maybe_compute()
+
+    def start_blocked(self) -> str:
+        """Why the first step is not computed yet ('' once it may be)."""
+        if self.started:
+            return ""
+        needed = [a for a in self.group.needed() if a in self.all_arms]
+        if not needed:
+            return "no arm in the group yet"
+        missing = [a for a in needed if a not in self.path_times]
+        if missing:
+            return f"no path_time from {', '.join(missing)} yet"
+        busy = [a for a in needed if self.path_times[a][0] == PATH_COMMANDED]
+        if busy:
+            return (
+                f"{', '.join(busy)} {'says' if len(busy) == 1 else 'say'} another coordinator commands "
+                "it (or one whose loss it has not noticed yet)"
+            )
+        return ""
+
+    def _start(self) -> None:
+        """Decide once: the path from its start, or from where the arms hold it."""
+        self.started = True
+        held = {a: v[2] for a, v in self.path_times.items() if v[0] == PATH_HELD and a in self.group.needed()}
+        if held:
+            self._resume_from = min(held.values())  # the arms' last commands: a step apart at most
+            self.resumed = {"path_time": self._resume_from, "arms": sorted(held)}
+
     # ------------------------------------------------------------------ inputs
     def on_mode(self, arm: str, mode: str) -> None:
         self.group.on_mode(arm, mode)
@@ -260,7 +324,15 @@ class CoordinatorCore:
         gone = {a: why for a, why in self._gone.items() if self.group.status[a] != LOST}
         if self._lost_after_ns and len(members) >= 2:
             for a, lag in self.sync.lag_ns(members).items():
-                if lag > self._lost_after_ns and a not in gone:
+                # Before the start (a coordinator started mid-run), the arms' topics match one
+                # after the other while their states flow: only an arm not heard of at all counts.
+                unheard = a not in self.sync.newest
+                if not (self.started or unheard):
+                    continue
+                bound = max(self._lost_after_ns, int(UNHEARD_AFTER_S * 1e9)) if unheard else self._lost_after_ns
+                if lag > bound and a not in gone and unheard:
+                    gone[a] = f"no contact state from it in {lag * 1e-9:.3f} s of the other members' (UNHEARD_AFTER_S)"
+                elif lag > bound and a not in gone:
                     gone[a] = (
                         f"its newest contact state lags the other members' by {lag / self.clock.dt_ns:.0f} steps "
                         f"(lost_after_steps {self.lost_after_steps})"
@@ -427,6 +499,10 @@ class CoordinatorCore:
         return needed + list(self.estimator.sources) + self.junction_sources if needed else []
 
     def _maybe_compute(self) -> CoordinatorOutput | None:
+        if not self.started:
+            if self.start_blocked():
+                return None  # the states wait in the step grouping
+            self._start()
         out = None
         while (step := self.sync.next_step(self._sources())) is not None:
             out = self._compute(step) or out
@@ -460,6 +536,18 @@ class CoordinatorCore:
         t = seconds(ns - self.sync.origin[ref])
         self._last_run_t = self._last_t = t
         rate = None
+        if self._resume_from is not None:  # started mid-run: the path stands where the arms hold it
+            tau, self._resume_from = self._resume_from, None
+            self.path.start_at(t, tau)
+            self.resumed["time"] = t
+            if self._held_for is None:  # (held for a lost arm: that arm's return resumes it)
+                self.path.resume(t, RESUME_RAMP_S)
+            self.notices.append(
+                f"started mid-run: the path stands at t = {tau:.3f} s of the path, where "
+                f"{', '.join(self.resumed['arms'])} hold the grasp; "
+                + ("it resumes from rest" if self._held_for is None else f"held for {self._held_for[0]}")
+                + f", at full rate {RESUME_RAMP_S:g} s later"
+            )
         if self._held_for is not None:
             self._maybe_resume(t)
         running = self.path.running

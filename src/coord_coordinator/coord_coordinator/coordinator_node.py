@@ -5,7 +5,9 @@ object_odom); publishes <arm>/command (psi_i and F_s,i in one message) with that
 arm's own stamp of the state they were computed from, the group, and decimated
 diagnostics. An arm whose contact_state loses liveliness, or whose stamps stop
 (`lost_after_steps`), is lost (docs/modes.md); when the driver's /clock and every
-contact state stop for `driver_lost_s`, the node exits. Parameters: docs/interfaces.md.
+contact state stop for `driver_lost_s`, the node exits. Started mid-run (a restart), it
+takes the path over where the arms hold it (their latched <arm>/path_time; docs/modes.md
+"A coordinator restarted"). Parameters: docs/interfaces.md.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Bool, String
 from std_srvs.srv import SetBool
 
@@ -52,6 +54,7 @@ from coord_ros.rejections import Rejections, Throttle
 from coord_ros.ros_io import (
     CONTROL_QOS,
     JUNCTION_PREDICTION,
+    LATCHED_QOS,
     NEWEST_QOS,
     OBJECT_ESTIMATE,
     STATE_QOS,
@@ -63,6 +66,7 @@ from coord_ros.ros_io import (
     group_to_msg,
     junction_prediction_names,
     junction_wrench_topic,
+    msg_to_path_time,
     msg_to_pose,
     msg_to_vec6,
     object_estimate_names,
@@ -110,6 +114,13 @@ PARAMETERS = NodeParameters(
             "250 in realtime; 0: off (liveliness alone)",
             lambda v, _: None if v >= -1 else "must be >= -1",
         ),
+        Param(
+            "resume_from_arms",
+            "bool",
+            True,
+            "compute nothing until each arm of the group has sent its latched <arm>/path_time; then start the "
+            "path where the arms hold it (a restart mid-run), or from 0 (a fresh run); false: start from 0 at once",
+        ),
         driver_lost("neither the driver's /clock nor any contact state has come"),
         DIAGNOSTIC_PERIOD,
     ),
@@ -128,7 +139,7 @@ class CoordinatorNode(Node):
         lost_after = p.lost_after_steps
         if lost_after < 0:
             lost_after = LOST_AFTER_STEPS[p.timing]
-        self.core = CoordinatorCore(scn, source, lost_after)
+        self.core = CoordinatorCore(scn, source, lost_after, await_path_times=p.resume_from_arms)
         self.rec = NodeRecording(self, p.record_dir)
         self._rec_group = self.rec.channel("coordinator/group", DiagnosticArray, STATE_QOS)
         self.names = self.core.all_arms
@@ -172,10 +183,16 @@ class CoordinatorNode(Node):
                 Bool, topic(a, "grasp_state"), lambda m, a=a: self._on_grasp(a, m), STATE_SUB_QOS
             )
             self._speakers[topic(a, "grasp_state")] = TopicSpeakers(self, sub, strict=True)
+            # Latched: a coordinator started mid-run learns where the arms hold the path.
+            sub = self.create_subscription(
+                TimeReference, topic(a, "path_time"), lambda m, a=a: self._on_path_time(a, m), LATCHED_QOS
+            )
+            self._speakers[topic(a, "path_time")] = TopicSpeakers(self, sub, owner=module, strict=True)
         self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
         self._group_version = -1
         self._publish_group()
         self._dropped = 0  # contact states the step grouping left behind, logged so far
+        self._blocked_since: float | None = None  # the first contact state before the start
         for a in self.names:  # membership is decided here, where the group is (docs/modes.md)
             self.create_service(
                 SetBool, topic(a, "set_cooperative"), lambda req, resp, a=a: self._on_set_cooperative(a, req, resp)
@@ -288,6 +305,9 @@ class CoordinatorNode(Node):
         for line in self.core.fault_log:
             self.get_logger().error(line)
         self.core.fault_log.clear()
+        for line in self.core.notices:
+            self.get_logger().warning(line)
+        self.core.notices.clear()
 
     def _on_contact(self, arm: str, data: bytes) -> None:
         self.driver.last = time.monotonic()
@@ -302,8 +322,13 @@ class CoordinatorNode(Node):
             for what, why in self.core.input_rejections:
                 self.rejections.reject(what, why, "the step used its state predicted from the last plausible one")
             self.core.input_rejections.clear()
-            if self.core.fault_log:
+            if self.core.fault_log or self.core.notices:
                 self._drain_faults()
+        if not self.core.started:
+            now = time.monotonic()
+            self._blocked_since = self._blocked_since or now
+            if now - self._blocked_since > 1.0 and self._log_slow("not_started"):  # a latched sample is late
+                self.get_logger().warning(f"not computing yet: {self.core.start_blocked()}")
         dropped = self.core.sync.dropped
         if sum(dropped.values()) > self._dropped:
             self._log_dropped(dropped)
@@ -347,6 +372,18 @@ class CoordinatorNode(Node):
         else:
             self.get_logger().warning(resp.message)
         return resp
+
+    def _on_path_time(self, arm: str, msg: TimeReference) -> None:
+        if not self._spoken_by_owner(topic(arm, "path_time"), "not used to start the path"):
+            return
+        try:
+            state, stamp, path_t = msg_to_path_time(msg)
+            out = self.core.on_path_time(arm, state, stamp, path_t)
+        except ValueError as exc:
+            self.rejections.reject(f"{arm}/path_time", exc)
+            return
+        self._drain_faults()
+        self._publish(out)
 
     def _on_grasp(self, arm: str, msg: Bool) -> None:
         if self._spoken_by_owner(topic(arm, "grasp_state"), "the group stays as it was"):
@@ -401,8 +438,9 @@ class CoordinatorNode(Node):
             )
         stamps = self.core.step_stamps
         rec = self.rec
+        path_t = self.core.path_time
         for i, a in enumerate(self.core.members):  # each arm's command in that arm's own stamp
-            values = [*out.psi[6 * i : 6 * i + 6].tolist(), *out.f_s[6 * i : 6 * i + 6].tolist()]
+            values = [*out.psi[6 * i : 6 * i + 6].tolist(), *out.f_s[6 * i : 6 * i + 6].tolist(), path_t]
             data = self._command.encode(stamps[a], values)
             self.command_pub[a].publish(data)
             rec.record_raw(self._rec_command[a], data, stamps[a])

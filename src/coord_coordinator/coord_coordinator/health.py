@@ -88,6 +88,11 @@ def coordinator_health(core: CoordinatorCore, rejected: Mapping[str, int], comma
     lost = [a for a, st in status.items() if st["status"] == LOST]
     h.add("lost", " ".join(lost))
     h.add("path", core.path.mode)
+    h.add("path_time_s", core.path_time)
+    h.add("start", core.start_blocked() or "started")
+    if core.resumed is not None:  # started mid-run, where the arms held the grasp
+        h.add("resumed_from_path_s", core.resumed["path_time"])
+        h.add("resumed_at_s", core.resumed.get("time"))
     for a in lost:
         h.add(f"lost/{a}", core.lost.get(a, {}).get("outcome", ""))
     if lost:
