@@ -278,30 +278,14 @@ def _kill_run(scenario, victim, kill_at, out, overrides, release_at=None):
     return report, seen, done
 
 
-def _deviation_from_the_path(out, scenario, overrides, changes):
+def _deviation_from_the_path(out):
     """Per sample of the run's truth series (timeseries.csv): t, and the object's distance
-    (m) and rotation (rad) from the coordinator's desired pose X(tau(t)), the path clock's
-    changes replayed."""
-    import pinocchio as pin
-
-    from coord_common.path_clock import PathClock
-    from coord_common.trajectory import SE3Trajectory
-
-    scn = load_scenario(scenario_path(scenario), overrides)
-    X = SE3Trajectory.from_waypoints(scn.waypoints)
+    (m) and rotation (rad) from the coordinator's desired pose X(tau(t)): the series' error,
+    which the evaluation takes from x_d as commanded (the commands' path_t)."""
     d = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
-    clock, pending = PathClock(), list(changes)
-    rows = []
-    for row in d:
-        t = float(row["t"])
-        while pending and pending[0][0] <= t + 1e-12:
-            tc, mode, _ = pending.pop(0)
-            clock.hold(tc) if mode == "hold" else clock.resume(tc, RESUME_RAMP_S)
-        planned, wanted = X.sample(t), X.sample(clock.at(t)[0])
-        p = planned.position + np.array([row["ex"], row["ey"], row["ez"]])  # the truth: the planned pose + e
-        R = pin.exp3(np.array([row["erx"], row["ery"], row["erz"]])) @ planned.rotation
-        rows.append((t, np.linalg.norm(p - wanted.position), np.linalg.norm(pin.log3(R @ wanted.rotation.T))))
-    return np.array(rows)
+    e = np.column_stack([d["ex"], d["ey"], d["ez"]])
+    er = np.column_stack([d["erx"], d["ery"], d["erz"]])
+    return np.column_stack([d["t"], np.linalg.norm(e, axis=1), np.linalg.norm(er, axis=1)])
 
 
 @pytest.mark.slow
@@ -321,7 +305,7 @@ def test_three_arms_lose_the_ur5e_mid_lift_hold_until_it_lets_go_then_carry_on(t
     assert report["path_holds"] and report["path_holds"][0]["note"].startswith("holding: the path stopped")
     assert [m for _, m, _ in core.path.changes] == ["hold", "ramp"]
     assert core.path.mode == "run" and core.members == ["left", "right"]
-    dev = _deviation_from_the_path(tmp_path, "three_arm_load_sharing", overrides, core.path.changes)
+    dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 6.1 mm (during the hold), 0.01 mm at the end
     assert after[-1, 1] < 0.001
@@ -341,7 +325,7 @@ def test_the_transport_losing_one_arm_holds_the_box_where_it_is(tmp_path):
     assert report["group_history"][-1]["members"] == ["right"]
     assert core.path.mode == "hold" and core.members == ["right"]
     assert core.group.group_status()["right"]["note"].startswith("holding: the path stopped at t = 0.60")
-    dev = _deviation_from_the_path(tmp_path, "two_arm_transport", overrides, core.path.changes)
+    dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 6.8 mm, 5.2 mm at the end
     assert seen["sim_bridge"].driver.summary()["right"]["watchdog_trips"] == 0  # commanded all along
@@ -389,7 +373,7 @@ def test_three_arms_losing_an_iiwa_the_rest_cannot_carry_hold_the_box(tmp_path):
     assert [a["arm"] for a in report["lost_arms"]] == ["left"]
     assert core.members == ["right", "front"] and core.path.mode == "hold"
     assert "front would need" in core.lost["left"]["outcome"] and core._held_for == ("left", False)
-    dev = _deviation_from_the_path(tmp_path, "three_arm_load_sharing", overrides, core.path.changes)
+    dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 7.7 mm, 3.4 mm at the end
 
