@@ -25,6 +25,16 @@ EXECUTABLES = {
 }
 
 
+def test_the_bridge_gives_up_waiting_before_the_other_nodes_give_up_on_the_bridge():
+    """In lockstep the bridge publishes nothing while it waits for an arm module's command;
+    the coordinator and the arm modules exit when it has been silent for driver_lost_s. A
+    wait limit at or past that made every node exit when one arm module was killed."""
+    t = tables()
+    wait = t["sim_bridge"]["lockstep_wait_limit_s"].default
+    for node in ("coordinator", "arm_module"):
+        assert wait < t[node]["driver_lost_s"].default - 0.5, (node, wait)
+
+
 def test_docs_parameter_tables_are_generated_from_the_declarations():
     with open(os.path.join(REPO, "docs", "interfaces.md"), encoding="utf-8") as f:
         text = f.read()

@@ -88,10 +88,11 @@ PARAMETERS = NodeParameters(
         Param(
             "lockstep_wait_limit_s",
             "double",
-            5.0,
+            2.0,
             "lockstep: the longest wall time to wait for a present arm module's command (a busy or "
             "stalled one; DDS notices a killed process after its participant lease, about 20 s); "
-            "then it is not waited for until it answers again",
+            "then it is not waited for until it answers again. Keep it below the other nodes' "
+            "driver_lost_s (3 s): a wait that long makes them exit",
             positive,
         ),
         Param(
