@@ -8,8 +8,14 @@
 # when the bridge has run the scenario and every node has stopped; then (unless
 # --no-record) it merges the nodes' recordings into DIR/bag/ and writes the report
 # from it (coord_eval.evaluate), which ends with a one-line verdict. A node that exits
-# before the bridge has finished (at start-up or later) fails the run at once: its name
-# and its log's last lines on stderr, the other nodes stopped. Node logs: DIR/logs/.
+# at start-up (before the bridge logs "all peers present: stepping") fails the run at
+# once: its name and its log's last lines on stderr, the other nodes stopped. One that
+# exits mid-run (an arm module, the coordinator, the sequencer) does not end the run: the
+# control graph handles it (the coordinator drops a lost arm; the arm modules hold their
+# grasp without the coordinator; docs/modes.md "A lost arm"). It is said once on stderr,
+# the run goes on to the bridge's end, and the report's verdict records the death (which
+# node, when), so the run still exits 3. The bridge dying ends the run at once (the
+# other nodes would only wait driver_lost_s to exit). Node logs: DIR/logs/.
 # --namespace runs every node in a cell namespace (/clock remapped into it), so that two
 # cells share one domain.
 # Exit codes: 0 the run passed its verdict; 1 a verdict bound was exceeded; 2 a
@@ -120,32 +126,54 @@ echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID${namespace:+,
 tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null \
   | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
 progress_pid=$!
-# Wait for the bridge to run the scenario, or for the first node to exit before it
-# does (wait -n: no polling). A node that dies would leave the others waiting for it
-# forever (the bridge steps on without its commands, or waits for a peer at start-up).
-status=0 failure=""
+# Wait for the bridge to run the scenario, or for a node to exit before it does (wait -n:
+# no polling). At start-up that fails the run at once: a node that cannot start would
+# leave the others waiting for it for ever. Mid-run (the bridge is stepping) only the
+# bridge's death ends the run; any other node's death is recorded and the run goes on.
+status=0 failure="" died=() waiting=("${pids[@]}")
+stepping() { grep -q "all peers present: stepping" "$out/logs/sim_bridge.log" 2>/dev/null; }
+log_time() {  # log_time PATTERN: the wall time (s) of the bridge's last log line matching it
+  grep -E "$1" "$out/logs/sim_bridge.log" 2>/dev/null | tail -n 1 | sed -nE 's/^\[[A-Z]+\] \[([0-9.]+)\].*/\1/p'
+}
 while [ -z "$failure" ]; do
   dead="" code=0
-  wait -n -p dead "${pids[@]}" || code=$?
+  wait -n -p dead "${waiting[@]}" || code=$?
   if [ -z "$dead" ]; then failure="lost track of the nodes (wait exited $code)"; break; fi
   [ "$dead" = "$bridge_pid" ] && [ "$code" = 0 ] && break  # the run is over
+  node="$(node_of "$dead")" log="$out/logs/$(node_of "$dead").log"
   how="exited with code $code"
   [ "$code" -gt 128 ] && how="was killed by signal $((code - 128))"
-  failure="node $(node_of "$dead") $how before the run ended"
-  log="$out/logs/$(node_of "$dead").log"
+  if [ "$dead" != "$bridge_pid" ] && stepping; then
+    # When: wall seconds after the bridge began stepping, and the run time it last logged.
+    now="$(date +%s.%N)" began="$(log_time "all peers present: stepping")"
+    last="$(grep -oE "t = [0-9.]+ s" "$out/logs/sim_bridge.log" | tail -n 1 || true)"
+    when="$(awk -v a="$now" -v b="$began" 'BEGIN { if (b != "") printf "%.1f s of wall time after the bridge began stepping", a - b }')"
+    [ -n "$last" ] && when="${when:-after the bridge began stepping}, after its progress line $last"
+    died+=("node $node $how mid-run${when:+ ($when)}")
+    echo "[launch] node $node $how mid-run: the run goes on${when:+ ($when)}; the end of ${log#"$COORD_ROOT"/}:" >&2
+    tail -n 15 "$log" 2>/dev/null | sed 's/^/  | /' >&2 || true
+    rest=()
+    for p in "${waiting[@]}"; do [ "$p" = "$dead" ] || rest+=("$p"); done
+    waiting=("${rest[@]}")
+    continue
+  fi
+  failure="node $node $how before the run ended"
   echo "[launch] $failure; the end of ${log#"$COORD_ROOT"/}:" >&2
   tail -n 15 "$log" 2>/dev/null | sed 's/^/  | /' >&2 || true
 done
 stop_all  # every node closes its recording
-[ -n "$failure" ] && status=3
+failures=("${died[@]}")
+[ -n "$failure" ] && failures+=("$failure")
+[ "${#failures[@]}" = 0 ] || status=3
 if [ "$record" = 1 ]; then
   # A node that died: the report still says what was recorded, and the verdict why it failed.
   fail_args=()
-  [ -n "$failure" ] && fail_args=(--failure "$failure")
+  for f in "${failures[@]}"; do fail_args+=(--failure "$f"); done
   evaluated=0
   python -m coord_eval.evaluate "$out" "${fail_args[@]}" || evaluated=$?
   [ "$status" != 0 ] || status="$evaluated"
-elif [ -n "$failure" ]; then
-  echo "FAILED $name: $failure"
+elif [ "${#failures[@]}" -gt 0 ]; then
+  joined="$(printf '%s; ' "${failures[@]}")"
+  echo "FAILED $name: ${joined%; }"
 fi
 exit "$status"

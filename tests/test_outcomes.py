@@ -6,18 +6,19 @@ PyBullet, each in a process of its own:
   the arms can push 666 N) exits 1 through demo.sh, its report's verdict saying why;
 - a node that cannot start (a helical joint, which validates but PyBullet lacks)
   exits 3 at once, its FATAL line on the terminal, the other nodes stopped;
-- a node that dies mid-run (SIGKILL) exits 3 within seconds instead of leaving the
-  bridge stepping on without it."""
+- a node that dies mid-run (an arm module, SIGKILL) does not end the run: the control
+  graph carries on without it (tests/test_launch_faults.py), the run goes on to its end
+  and exits 3, its report saying which node died and when."""
 
 from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import time
 
 import pytest
+from test_launch_faults import applied_torque_steps, held_path_deviation, launch_and_kill
 
 from conftest import REPO, scenario_path
 
@@ -89,37 +90,33 @@ def test_a_node_that_cannot_start_fails_the_launch_at_once(tmp_path):
     _no_process_left(out)
 
 
-def test_a_node_that_dies_mid_run_ends_the_run_within_seconds(tmp_path):
+def test_a_node_that_dies_mid_run_is_recorded_and_the_run_goes_on_to_its_end(tmp_path):
+    """two_arm_transport over 1 s, the left arm module SIGKILLed at t = 0.60 s, lifting: the
+    coordinator drops it and holds the path (the left arm still grasps, braked by the
+    bridge's watchdog), the right arm holds the box; no fall, no applied torque step above
+    the slew limit. Before, the launch stopped every node at once and exited 3."""
     out = tmp_path / "killed"
-    proc = subprocess.Popen(
-        ["bash", LAUNCH, scenario_path("two_arm_transport"), "--out", str(out), "--set", "duration=1.0"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        bridge_log = out / "logs" / "sim_bridge.log"
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not (bridge_log.exists() and "t = 0.20 s" in bridge_log.read_text()):
-            time.sleep(0.1)
-        assert "t = 0.20 s" in bridge_log.read_text()
-        # This run's left arm module alone: its params file is in this test's folder.
-        arm = [p for p in _processes_of(out / "params.yaml") if "__node:=arm_module_left" in p]
-        assert len(arm) == 1, arm
-        os.kill(int(arm[0].split()[0]), signal.SIGKILL)
-        t0 = time.monotonic()
-        stdout, stderr = proc.communicate(timeout=60)
-        took = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-    assert proc.returncode == 3, stderr[-3000:]
-    assert "[launch] node arm_left was killed by signal 9 before the run ended" in stderr
-    assert took < 20, took
+    run = launch_and_kill("two_arm_transport", "left", "t = 0.60 s", out, ["duration=1.0"], timeout=120)
+    assert run.returncode == 3, run.stderr[-3000:]
+    assert "[launch] node arm_left was killed by signal 9 mid-run: the run goes on (" in run.stderr
+    assert "done: 1000 steps" in run.stderr  # the bridge ran to its end
+    assert run.after_kill_s < 60, run.after_kill_s  # bounded: the rest of the run, and its evaluation
     report = json.loads((out / "report.json").read_text())
     verdict = report["verdict"]
-    assert verdict["reasons"][0] == "node arm_left was killed by signal 9 before the run ended"
-    assert not verdict["checks"]["steps"]["passed"] and not verdict["checks"]["recording_complete"]["passed"]
-    assert stdout.strip().splitlines()[-1].startswith("FAILED two_arm_transport: node arm_left was killed")
+    assert verdict["reasons"][0].startswith("node arm_left was killed by signal 9 mid-run (")
+    assert "after its progress line t = 0.60 s" in verdict["reasons"][0]
+    assert report["steps"] == 1000 and verdict["checks"]["steps"]["passed"]
+    assert not verdict["checks"]["nodes"]["passed"] and not verdict["checks"]["recording_complete"]["passed"]
+    assert run.stdout.strip().splitlines()[-1].startswith("FAILED two_arm_transport: node arm_left was killed")
+    assert [a["arm"] for a in report["lost_arms"]] == ["left"]
+    assert report["group_history"][-1]["members"] == ["right"]
+    dev = held_path_deviation(out, report)
+    steps = applied_torque_steps(out, ["left", "right"])
+    print(
+        f"\ntransport, left killed: lost at t = {report['lost_arms'][0]['time']:.3f} s; from the held path max "
+        f"{dev[:, 1].max() * 1e3:.1f} mm, {dev[-1, 1] * 1e3:.1f} mm at the end; applied torque steps {steps}; "
+        f"launch exit {run.after_kill_s:.1f} s after the kill"
+    )
+    assert dev[:, 1].max() < 0.030, dev[:, 1].max()  # held, no fall
+    assert max(steps.values()) <= report["torque_slew_Nm"] + 1e-9, steps
     _no_process_left(out)
