@@ -14,8 +14,19 @@ prints a table. Not part of the test suite: it measures this machine.
    callbacks and rclpy; the rest is the DDS threads').
 5. Scaling: 2, 3 and 4 arms (two_arm_transport, three_arm_ring, four_arm_ring).
 6. Multi-rate: coordinator.period_steps 1, 2, 4 at dt = 1 ms in realtime.
+7. Faults under load (issue 15; not in the default set, `--only flood,cpu_hog`), on
+   two_arm_transport in lockstep after a quiet run of it:
+   - `flood`: a flooder process (coord_bringup.flood) publishes bad messages
+     (coord_bringup.bad_input) on every subscribed topic at `--flood-rates` messages/s
+     in all (per topic with `--flood-per-topic`): the rate reached, missed steps,
+     tracking against the quiet run, each node's per-topic rejections, and the time
+     series against the quiet run's;
+   - `cpu_hog`: `--hogs` busy-loop processes run beside the graph: its recorded time
+     series (every topic of the bag but /diagnostics) against the quiet run's, bit for
+     bit (coord_eval.series): the number of differing samples and the largest difference.
 
     python -m coord_bringup.bench [--duration 4.0] [--out out/bench] [--only floor,lockstep,...]
+    python -m coord_bringup.bench --only flood,cpu_hog [--flood-rates 10000,1000] [--hogs 2]
 """
 
 from __future__ import annotations
@@ -24,6 +35,7 @@ import argparse
 import json
 import os
 import platform
+import signal
 import subprocess
 import sys
 import tempfile
@@ -31,7 +43,10 @@ import time
 
 SCALING = {2: "two_arm_transport", 3: "three_arm_ring", 4: "four_arm_ring"}
 ARMS = {2: ["left", "right"], 3: ["left", "right", "front"], 4: ["left", "right", "front", "back"]}
-PARTS = ("floor", "lockstep", "realtime", "scaling", "multirate")
+DEFAULT_PARTS = ("floor", "lockstep", "realtime", "scaling", "multirate")
+# Slow, and not in the default set: faults under load (issue 15), two_arm_transport in lockstep.
+PARTS = (*DEFAULT_PARTS, "flood", "cpu_hog")
+HOG = "while True: pass"  # a busy loop: one core's worth of load per process
 
 
 def repo_root() -> str:
@@ -74,8 +89,10 @@ def floor(n_arms: int, steps: int) -> dict:
     }
 
 
-def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: str) -> dict:
-    """Items 2-4: one run of the multi-process graph through scripts/launch_graph.sh."""
+def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: str, allow_failure: bool = False) -> dict:
+    """Items 2-4: one run of the multi-process graph through scripts/launch_graph.sh.
+    `allow_failure`: a run that failed (exit 3: a node died) is measured as far as it
+    got (`exit_code`, `failure`), not raised."""
     stats = os.path.join(out_dir, "stats")
     os.makedirs(stats, exist_ok=True)
     cmd = ["bash", os.path.join(repo_root(), "scripts", "launch_graph.sh"), scenario, "--out", out_dir]
@@ -83,10 +100,14 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
     env = {**os.environ, "COORD_STATS_DIR": stats}
     t0 = time.monotonic()
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
-    if res.returncode not in (0, 1):  # 1: the run worked, its verdict failed (recorded below)
+    if res.returncode not in (0, 1) and not (allow_failure and res.returncode == 3):
+        # 1: the run worked, its verdict failed (recorded below)
         raise RuntimeError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr[-2000:]}")
-    with open(os.path.join(out_dir, "logs", "sim_bridge.json")) as f:
-        sim = json.load(f)
+    sim_file = os.path.join(out_dir, "logs", "sim_bridge.json")
+    sim = {"steps": 0, "wall_time_s": float("nan"), "missed_steps": None}  # the bridge did not finish
+    if os.path.exists(sim_file):
+        with open(sim_file) as f:
+            sim = json.load(f)
     steps = sim["steps"]
     cpu, loop, main = {}, {}, {}
     for f in os.listdir(stats):
@@ -103,14 +124,18 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
         "sets": sets,
         "steps": steps,
         "wall_time_s": sim["wall_time_s"],
-        "steps_per_s": steps / sim["wall_time_s"],
+        "steps_per_s": steps / sim["wall_time_s"] if steps else None,
+        "exit_code": res.returncode,
         "launch_wall_s": time.monotonic() - t0,
         "missed_steps": sim["missed_steps"],
+        "out": out_dir,
         "command_age_steps": sim.get("command_age_steps"),
         "cpu_us_per_step": cpu,
         "cpu_loop_us_per_step": loop,
         "cpu_main_thread_loop_us_per_step": main,
     }
+    if res.returncode == 3:
+        r["failure"] = [ln for ln in (res.stdout + res.stderr).splitlines() if "FAILED" in ln or "[launch]" in ln][-3:]
     report = os.path.join(out_dir, "report.json")
     if record and os.path.exists(report):
         with open(report) as f:
@@ -122,7 +147,77 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
             torque_saturation_fraction=rep["torque_saturation_fraction"],
             real_time_factor=rep["real_time_factor"],
             verdict_passed=rep.get("verdict", {}).get("passed"),
+            rejected_commands=rep.get("rejected_commands"),
+            steps_evaluated=rep.get("steps"),
         )
+    return r
+
+
+def _compared(bag_a: str, bag_b: str) -> dict:
+    """Two runs' bags bit for bit (coord_eval.series): every topic but /diagnostics (wall-time figures)."""
+    from coord_eval.series import compare_bags
+    from coord_ros.bag import bag_topics
+
+    if not (os.path.isdir(bag_a) and os.path.isdir(bag_b)):
+        return {"differing": None, "max_abs_diff": None, "note": "a bag is missing"}
+    topics = sorted((set(bag_topics(bag_a)) | set(bag_topics(bag_b))) - {"/diagnostics"})
+    return compare_bags(bag_a, bag_b, topics)
+
+
+def _stop(p: subprocess.Popen, wait_s: float) -> None:
+    """Let a child of ours finish for `wait_s`, then SIGINT it, then kill it."""
+    for sig, t in ((None, wait_s), (signal.SIGINT, 10.0), (signal.SIGKILL, 5.0)):
+        if sig is not None and p.poll() is None:
+            p.send_signal(sig)
+        try:
+            p.wait(timeout=t)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def flood_run(scenario: str, sets: list[str], rate: float, per_topic: bool, out_dir: str, clean: dict) -> dict:
+    """A lockstep run with a flooder (coord_bringup.flood) publishing bad messages on every
+    subscribed topic at `rate` (in all, or per topic): the run's figures against a clean one."""
+    from coord_eval.series import last_rejections
+
+    os.makedirs(out_dir, exist_ok=True)
+    summary = os.path.join(out_dir, "flooder.json")
+    cmd = [sys.executable, "-m", "coord_bringup.flood", scenario, "--rate", f"{rate:g}", "--out", summary]
+    cmd += [x for s in sets for x in ("--set", s)] + (["--per-topic"] if per_topic else [])
+    with open(os.path.join(out_dir, "flooder.log"), "w") as log:
+        flooder = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            r = graph(scenario, sets, "lockstep", True, out_dir, allow_failure=True)
+        finally:
+            _stop(flooder, 15.0)
+    if os.path.exists(summary):
+        with open(summary) as f:
+            r["flooder"] = json.load(f)
+    bag = os.path.join(out_dir, "bag")
+    r["rejected_by_node"] = last_rejections(bag) if os.path.isdir(bag) else None
+    for k in ("rms_position_error", "max_position_error"):
+        if r.get(f"{k}_m") is not None and clean.get(f"{k}_m"):
+            r[f"{k}_ratio_to_clean"] = r[f"{k}_m"] / clean[f"{k}_m"]
+    r["series_vs_clean"] = _compared(os.path.join(clean["out"], "bag"), bag)
+    r["strict_topics"] = (
+        "modes, membership, grasps, capacities: a stranger's messages are ignored by design while it "
+        "publishes (coord_ros.peers.TopicSpeakers), and so are the owner's"
+    )
+    return r
+
+
+def cpu_hog_run(scenario: str, sets: list[str], hogs: int, out_dir: str, quiet: dict) -> dict:
+    """A lockstep run with `hogs` busy-loop processes running: its bag against a quiet run's."""
+    procs = [subprocess.Popen([sys.executable, "-c", HOG]) for _ in range(hogs)]
+    try:
+        r = graph(scenario, sets, "lockstep", True, out_dir, allow_failure=True)
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+    r["hogs"] = hogs
+    r["series_vs_quiet"] = _compared(os.path.join(quiet["out"], "bag"), os.path.join(out_dir, "bag"))
     return r
 
 
@@ -134,12 +229,46 @@ def _ages(r: dict) -> tuple:
     return worst["age_p50"], worst["age_p99"], worst["age_max"], worst["older_than_one_step_fraction"]
 
 
+def _faults_table(result: dict) -> None:
+    """The flood and CPU-hog runs against the quiet one (issue 15)."""
+    if not (result.get("flood") or result.get("cpu_hog")):
+        return
+    quiet = result.get("quiet", {}).get("2_arms", {})
+    print("\nfaults under load (two_arm_transport, lockstep, multi-process)")
+    head = ("run", "exit", "steps", "missed", "RMS mm", "max mm", "RMS x", "max x", "flood Hz", "differing")
+    print("{:24s} {:>4s} {:>6s} {:>6s} {:>8s} {:>8s} {:>6s} {:>6s} {:>9s} {:>10s}".format(*head))
+
+    def f(x, fmt):
+        return (fmt % x) if x is not None else "-".rjust(len(fmt % 0))
+
+    runs = [("quiet", quiet)] + [(f"cpu_hog {k}", r) for k, r in result.get("cpu_hog", {}).items()]
+    runs += [(f"flood {k}", r) for k, r in result.get("flood", {}).items()]
+    for name, r in runs:
+        rms, mx = r.get("rms_position_error_m"), r.get("max_position_error_m")
+        fl = (r.get("flooder") or {}).get("run_window_aggregate_hz")
+        cmp = r.get("series_vs_quiet") or r.get("series_vs_clean") or {}
+        print(
+            f"{name:24s} {f(r.get('exit_code'), '%4d')} {f(r.get('steps_evaluated', r.get('steps')), '%6d')} "
+            f"{f(r.get('missed_steps'), '%6d')} {f(rms and rms * 1e3, '%8.4f')} {f(mx and mx * 1e3, '%8.4f')} "
+            f"{f(r.get('rms_position_error_ratio_to_clean'), '%6.2f')} "
+            f"{f(r.get('max_position_error_ratio_to_clean'), '%6.2f')} {f(fl, '%9.0f')} "
+            f"{f(cmp.get('differing'), '%10d')}"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=4.0, help="simulated seconds per graph run")
     ap.add_argument("--floor-steps", type=int, default=3000)
     ap.add_argument("--out", default=os.path.join("out", "bench"))
-    ap.add_argument("--only", default=",".join(PARTS), help=f"comma-separated subset of {', '.join(PARTS)}")
+    ap.add_argument(
+        "--only",
+        default=",".join(DEFAULT_PARTS),
+        help=f"comma-separated subset of {', '.join(PARTS)} (default {','.join(DEFAULT_PARTS)})",
+    )
+    ap.add_argument("--flood-rates", default="10000", help="flood: messages/s, comma-separated, one run each")
+    ap.add_argument("--flood-per-topic", action="store_true", help="flood: the rates are per topic, not in all")
+    ap.add_argument("--hogs", type=int, default=2, help="cpu_hog: busy-loop processes")
     args = ap.parse_args(argv)
     parts = set(args.only.split(","))
     if parts - set(PARTS):
@@ -165,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
             json.dump(result, f, indent=2)
         p50, p99, mx, frac = _ages(r)
         rows.append((section, name, r.get("steps_per_s"), r.get("rms_position_error_m"), p50, p99, mx, frac))
-        print(f"[bench] {section} {name}: {r.get('steps_per_s', 0):.0f} steps/s", file=sys.stderr, flush=True)
+        print(f"[bench] {section} {name}: {r.get('steps_per_s') or 0:.0f} steps/s", file=sys.stderr, flush=True)
 
     tmp = tempfile.mkdtemp(prefix="bench-", dir=args.out)
     ks = (2, 3, 4) if "scaling" in parts else (2,)
@@ -195,6 +324,18 @@ def main(argv: list[str] | None = None) -> int:
         for n in (1, 2, 4):
             r = graph(scn, [dur, f"coordinator.period_steps={n}"], "realtime", True, os.path.join(tmp, f"mr_{n}"))
             note("multirate_dt_1ms", f"period_{n}", r)
+    if "flood" in parts or "cpu_hog" in parts:  # issue 15: two_arm_transport in lockstep, quiet, then loaded
+        scn = os.path.join(scn_dir, f"{SCALING[2]}.yaml")
+        quiet = graph(scn, [dur], "lockstep", True, os.path.join(tmp, "quiet"))
+        note("quiet", "2_arms", quiet)
+        if "cpu_hog" in parts:
+            r = cpu_hog_run(scn, [dur], args.hogs, os.path.join(tmp, "cpu_hog"), quiet)
+            note("cpu_hog", f"{args.hogs}_busy_loops", r)
+        if "flood" in parts:
+            for rate in (float(x) for x in args.flood_rates.split(",")):
+                name = f"{rate:g}_hz" + ("_per_topic" if args.flood_per_topic else "")
+                r = flood_run(scn, [dur], rate, args.flood_per_topic, os.path.join(tmp, f"flood_{name}"), quiet)
+                note("flood", name, r)
     print(f"\nbench ({os.cpu_count()} cores; {args.duration:g} s simulated per graph run)")
     head = ("section", "run", "steps/s", "RMS mm", "age p50", "p99", "max", ">1 step")
     print("{:18s} {:22s} {:>8s} {:>8s} {:>8s} {:>5s} {:>5s} {:>8s}".format(*head))
@@ -217,6 +358,7 @@ def main(argv: list[str] | None = None) -> int:
                 for k, v in sorted(r["cpu_us_per_step"].items())
             ]
             print(f"{sec:18s} {name:10s} " + ", ".join(cells))
+    _faults_table(result)
     print(f"\nwritten: {os.path.join(args.out, 'bench.json')}")
     return 0
 
