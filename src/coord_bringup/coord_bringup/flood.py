@@ -48,7 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=10000.0, help="messages/s in all (per topic with --per-topic)")
     ap.add_argument("--per-topic", action="store_true")
     ap.add_argument("--out", default=None, help="JSON summary file (default: stdout)")
-    ap.add_argument("--quiet-s", type=float, default=2.0, help="stop when /clock has been silent this long")
+    # Longer than the bridge's lockstep_wait_limit_s (5 s): a stall the flood causes is flooded through,
+    # so the run shows what the stall costs (the nodes take the flood's joint and contact states for signs
+    # of a live driver; a flood that stopped early would let their driver_lost_s, 3 s, end the run).
+    ap.add_argument("--quiet-s", type=float, default=8.0, help="stop when /clock has been silent this long")
     ap.add_argument("--max-s", type=float, default=1800.0, help="stop after this long (wall time)")
     ap.add_argument("--start-timeout-s", type=float, default=300.0, help="give up when no run starts in this long")
     args = ap.parse_args(argv)
