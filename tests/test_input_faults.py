@@ -12,30 +12,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from conftest import scenario_path
+from coord_bringup import bad_input
 from coord_bringup.graph import run_in_process
-from coord_ros.ros_io import (
-    COMMAND,
-    CONTACT_STATE,
-    CONTACT_STATE_QOS,
-    CONTROL_QOS,
-    STATE_QOS,
-    WORLD_FRAME,
-    group_to_msg,
-    set_stamp,
-)
+from coord_ros.ros_io import CONTACT_STATE_QOS, CONTROL_QOS, STATE_QOS
 
 pytestmark = pytest.mark.slow
-
-FUTURE_NS = 1000 * 10**9
-
-
-def _joint_state(names, values, ns) -> JointState:
-    m = JointState()
-    m.header.frame_id = WORLD_FRAME
-    set_stamp(m.header.stamp, ns)
-    m.name = list(names)
-    m.position = [float(x) for x in values]
-    return m
 
 
 class Stranger:
@@ -80,33 +61,25 @@ def test_a_stranger_cannot_derail_the_carry(tmp_path):
     def future_joint_state(nodes):
         core = nodes["arm_module_left"].core
         left_names[:] = core.joint_names
-        return [_joint_state(core.joint_names, core.model.q, core.last_state_ns + FUTURE_NS)]
+        return [bad_input.future_joint_state(core.joint_names, core.model.q, core.last_state_ns)]
 
     def huge_effort(nodes):
-        return [Float64MultiArray(data=[1e12] * 7)]
+        return [bad_input.huge_effort(7)]
 
     def spoofed_group(nodes):
-        group = nodes["coordinator"].core.group
-        status = group.group_status()
-        status["left"] = dict(status["left"], status="out")
-        m = DiagnosticArray()
-        group_to_msg(m, nodes["coordinator"].core.last_stamp, status)
-        return [m]
+        core = nodes["coordinator"].core
+        return [bad_input.spoofed_group(core.last_stamp, core.group.group_status(), ["left"])]
 
     def far_contact(nodes):
-        ns = nodes["arm_module_right"].core.last_state_ns
-        values = [1e12, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0]
-        return [_joint_state(CONTACT_STATE, values, ns + 10**6)]
+        return [bad_input.far_contact(nodes["arm_module_right"].core.last_state_ns + 10**6)]
 
     def future_contacts(nodes):
         ns = nodes["arm_module_right"].core.last_state_ns
         X = nodes["arm_module_right"].core.model.tool_pose
-        q = X.translation.tolist() + [0, 0, 0, 1] + [0] * 6
-        return [_joint_state(CONTACT_STATE, q, ns + FUTURE_NS + k * 10**6) for k in range(2)]
+        return [bad_input.future_contact(ns + k * 10**6, X.translation.tolist()) for k in range(2)]
 
     def huge_psi(nodes):
-        ns = nodes["arm_module_left"].core.last_state_ns
-        return [_joint_state(COMMAND, [1e12] * 6 + [0] * 6, ns)]
+        return [bad_input.huge_psi_command(nodes["arm_module_left"].core.last_state_ns)]
 
     stranger = Stranger(
         [
