@@ -57,7 +57,7 @@ def test_message_values_of_a_float_array():
 
 
 def test_bad_commands_use_the_command_layout():
-    ns, psi, f_s = msg_to_command(huge_psi_command(5))
+    ns, psi, f_s, _ = msg_to_command(huge_psi_command(5))
     assert ns == 5 and psi.tolist() == [1e12] * 6 and f_s.tolist() == [0.0] * 6
     assert list(nan_command(5).name) == list(COMMAND)
 
