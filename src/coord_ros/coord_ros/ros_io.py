@@ -77,9 +77,20 @@ NEWEST_QOS = QoSProfile(
 )
 
 
+# Lockstep: keep all. A flood of bad messages on a control topic (10 kHz here) overran a
+# KEEP_LAST 200 reader while the node was busy, and the good message of a step was
+# displaced: 6 steps missed in 4000. With KEEP_ALL a full reader refuses what comes, it
+# never drops what it holds; a reliable writer (every node of the graph) resends later.
+LOCKSTEP_SUB_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
 def control_sub_qos(timing: str) -> QoSProfile:
     """The control path's subscriptions: every message in lockstep, the newest in realtime."""
-    return CONTROL_QOS if timing == "lockstep" else NEWEST_QOS
+    return LOCKSTEP_SUB_QOS if timing == "lockstep" else NEWEST_QOS
 
 
 # Liveliness of the arm modules' contact states (docs/modes.md, "A lost arm"): the DDS
