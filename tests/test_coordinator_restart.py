@@ -78,6 +78,27 @@ def test_no_start_while_an_arm_is_commanded_by_another_coordinator():
     assert out is not None and core.resumed["path_time"] == 1.5 and core.last_stamp == 49 * DT
 
 
+def test_an_arm_heard_of_later_is_not_lost_while_it_catches_up_but_one_that_stops_is():
+    """A coordinator started mid-run: right's topic matched 28 steps after left's (seen with
+    a SIGKILLed coordinator replaced by a new process); its states then come at a rate of
+    their own until they catch up. Lost by its stamps only when it sends nothing while
+    the others move on by lost_after_steps."""
+    scn, core = _core()
+    for a in ("left", "right"):
+        core.on_path_time(a, PATH_HELD, 0, 3.0)
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arm_names}
+    for k in range(100, 128):
+        core.on_contact("left", k * DT, X["left"], np.zeros(6))
+    for k in range(100, 160):  # right catches up two states for each of left's
+        core.on_contact("right", k * DT, X["right"], np.zeros(6))
+        if k % 2:
+            core.on_contact("left", (128 + (k - 100) // 2) * DT, X["left"], np.zeros(6))
+    assert core.lost == {} and core.members == ["left", "right"] and core.started
+    for k in range(158, 166):  # right (at 159) stops: lost once left is more than 5 steps ahead
+        core.on_contact("left", k * DT, X["left"], np.zeros(6))
+    assert list(core.lost) == ["right"] and "lags the other members' by" in core.lost["right"]["why"]
+
+
 def test_a_path_time_is_checked():
     _, core = _core()
     with pytest.raises(ValueError, match="unknown arm"):

@@ -111,6 +111,7 @@ class CoordinatorCore:
         self._lost_after_ns = int(lost_after_steps * self.clock.dt_ns)
         self.alive: dict[str, bool | None] = {a: None for a in self.all_arms}
         self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
+        self._advanced_at: dict[str, int] = {}  # arm -> the others' newest stamp at its last state
         self.lost: dict[str, dict] = {}  # arm -> {time, why, outcome} of its last loss
         self.fault_log: list[str] = []  # lines for the node to log (and drain)
         self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
@@ -323,13 +324,19 @@ class CoordinatorCore:
         members = self.group.members
         gone = {a: why for a, why in self._gone.items() if self.group.status[a] != LOST}
         if self._lost_after_ns and len(members) >= 2:
+            newest = self.sync.newest
             for a, lag in self.sync.lag_ns(members).items():
-                # Before the start (a coordinator started mid-run), the arms' topics match one
-                # after the other while their states flow: only an arm not heard of at all counts.
-                unheard = a not in self.sync.newest
-                if not (self.started or unheard):
-                    continue
+                # A coordinator started mid-run matches the arms' topics one after the other
+                # while their states flow: an arm heard of later lags while it catches up. It
+                # is lost only if it has sent nothing while the others moved on by the bound;
+                # one not heard of at all, after UNHEARD_AFTER_S.
+                unheard = a not in newest
                 bound = max(self._lost_after_ns, int(UNHEARD_AFTER_S * 1e9)) if unheard else self._lost_after_ns
+                if not unheard:
+                    others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
+                    moved_on = others - self._advanced_at.get(a, newest[a])
+                    if moved_on <= bound:
+                        continue
                 if lag > bound and a not in gone and unheard:
                     gone[a] = f"no contact state from it in {lag * 1e-9:.3f} s of the other members' (UNHEARD_AFTER_S)"
                 elif lag > bound and a not in gone:
@@ -462,6 +469,8 @@ class CoordinatorCore:
             self.sync.add(arm, ns, (X, twist), needed=arm in needed)
         except ValueError as exc:
             raise ValueError(f"{arm}: contact state {exc}") from None
+        # Where the others' stamps stood when this arm last sent (the stale-stamp check).
+        self._advanced_at[arm] = max((v for o, v in self.sync.newest.items() if o != arm), default=ns)
         if self._gone or self._lost_after_ns:
             self._check_lost()
         return self._maybe_compute()
