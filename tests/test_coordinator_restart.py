@@ -94,9 +94,11 @@ def test_an_arm_heard_of_later_is_not_lost_while_it_catches_up_but_one_that_stop
         if k % 2:
             core.on_contact("left", (128 + (k - 100) // 2) * DT, X["left"], np.zeros(6))
     assert core.lost == {} and core.members == ["left", "right"] and core.started
-    for k in range(158, 166):  # right (at 159) stops: lost once left is more than 5 steps ahead
+    for k in range(158, 228):  # right (at 159) stops: not judged in its first 0.1 s (left at 127 then)
         core.on_contact("left", k * DT, X["left"], np.zeros(6))
-    assert list(core.lost) == ["right"] and "lags the other members' by" in core.lost["right"]["why"]
+    assert core.lost == {}
+    core.on_contact("left", 228 * DT, X["left"], np.zeros(6))  # then lost: it lags, and sent nothing
+    assert list(core.lost) == ["right"] and "lags the other members' by 69 steps" in core.lost["right"]["why"]
 
 
 def test_a_path_time_is_checked():

@@ -99,17 +99,17 @@ def test_a_member_whose_stamps_stop_is_lost_and_the_path_held_while_it_still_gra
 
 
 def test_the_rest_carry_on_when_the_path_is_at_rest_and_hold_when_they_cannot_carry_the_load():
-    scn, core = _core(STATIC)
-    _feed(core, scn, ["left", "right"], range(0, 10))
-    _feed(core, scn, ["right"], range(10, 16))
+    scn, core = _core(STATIC)  # (past FIRST_STATES_GRACE_S: stamps count from 0.1 s on)
+    _feed(core, scn, ["left", "right"], range(0, 150))
+    _feed(core, scn, ["right"], range(150, 156))
     assert core.group.status["left"] == LOST and core.path.running
     assert "right carries on along the path: without left" in core.fault_log[-1]
     scn, core = _core("modes.leave_utilization_max=0.05")
-    _feed(core, scn, ["left", "right"], range(0, 10))
-    _feed(core, scn, ["right"], range(10, 16))
+    _feed(core, scn, ["left", "right"], range(0, 150))
+    _feed(core, scn, ["right"], range(150, 156))
     assert core.path.mode == "hold" and "right would need" in core.fault_log[-1]
     core.on_grasp_state("left", False)
-    _feed(core, scn, ["right"], range(16, 30))
+    _feed(core, scn, ["right"], range(156, 170))
     assert core.path.mode == "hold"  # letting go changes nothing: the rest cannot carry it
 
 
@@ -270,8 +270,9 @@ def _kill_run(scenario, victim, kill_at, out, overrides, release_at=None):
         overrides,
         str(out),
         timeout_s=600,
-        # How long lockstep waits for the dead module (it stays in the graph: removed, not destroyed).
-        extra={"sim_bridge": {"command_timeout_s": 0.02, "lockstep_wait_limit_s": 0.02}},
+        # The dead module stays in the graph (removed, not destroyed): the bridge waits for it
+        # lockstep_wait_limit_s once, then steps on without it. Not shorter: on a loaded machine
+        # a live arm's late command would be stepped over, and it would lag and be lost too.
         inspect=seen.update,
         during=during,
     )

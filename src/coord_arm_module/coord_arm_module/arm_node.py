@@ -126,6 +126,7 @@ class ArmModuleNode(Node):
         self._capacity = WrenchStamped()
         self._capacity.header.frame_id = WORLD_FRAME
         self._states = 0
+        self._capacity_due: int | None = None  # the state whose torque the next capacity is sent with
         # The control path as CDR bytes (coord_ros.cdr): no rclpy message objects per step.
         sub_qos = control_sub_qos(timing)  # realtime: the newest only
         js_sub = self.create_subscription(JointState, topic(a, "joint_states"), self._on_joint_state, sub_qos, raw=True)
@@ -285,10 +286,7 @@ class ArmModuleNode(Node):
         self.contact_pub.publish(data)
         self.rec.record_raw(self._rec_contact, data, ns)
         if self._states % self._capacity_every == 0:
-            set_stamp(self._capacity.header.stamp, ns)
-            vec6_to_msg(self.core.capacity(), self._capacity.wrench.force, self._capacity.wrench.torque)
-            self.capacity_pub.publish(self._capacity)
-            self.rec.record(self._rec_capacity, self._capacity)
+            self._capacity_due = ns  # sent with this state's torque (_send): from that torque, every run
         self._states += 1
         if res is None:
             self._pending_since = time.monotonic()
@@ -311,7 +309,15 @@ class ArmModuleNode(Node):
 
     # ------------------------------------------------------------------ output
     def _send(self, res: StepResult | None) -> None:
-        if res is None or self.cmd_pub is None:
+        if res is None:
+            return
+        if self._capacity_due is not None:
+            set_stamp(self._capacity.header.stamp, self._capacity_due)
+            vec6_to_msg(self.core.capacity(), self._capacity.wrench.force, self._capacity.wrench.torque)
+            self.capacity_pub.publish(self._capacity)
+            self.rec.record(self._rec_capacity, self._capacity)
+            self._capacity_due = None
+        if self.cmd_pub is None:
             return
         self._pending_since = None
         if res.rejected:

@@ -176,7 +176,7 @@ class DirectGraph:
             out = self.coordinator.on_contact(a, ns, *contacts[a]) or out
         if self._states % self.capacity_every == 0:  # capacities (32) after the contact states
             for a in self.names:
-                self.coordinator.on_capacity(a, self.arms[a].capacity())
+                self.coordinator.on_capacity(a, self.arms[a].capacity(), ns)
         self._states += 1
         for a, res in self._deliver_group().items():
             results[a] = res

@@ -46,9 +46,11 @@ from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_e
 from coord_coordinator.group import GroupMembership
 from coord_coordinator.sync import StepSync
 
+CAPACITY_DELAY_STEPS = 2  # a capacity stamped s is used from the step stamped s + 2 dt (on_capacity)
 LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
 UNHEARD_AFTER_S = 1.0  # a member not heard of at all is lost after this much of the others' time
+FIRST_STATES_GRACE_S = 0.1  # after a member's first state, this much of the others' time before its stamps count
 RESUME_RAMP_S = 1.0  # a held path resumes from rest, its rate rising to 1 over this (PathClock.resume)
 JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
@@ -99,6 +101,8 @@ class CoordinatorCore:
         self.last_stamp: int | None = None  # the reference stamp of the last step formed
         self.step_stamps: dict[str, int] = {}  # each arm's stamp in the last step formed
         self.capacity_updates = 0  # times P was set from the arms' capacities (33)
+        self._capacity_due: dict[str, tuple[int, np.ndarray]] = {}  # arm -> (stamp to use it from, alpha)
+        self.weights_changed = False  # P changed at the last step formed (for the node to log)
         # Input checks (docs/safety.md): each arm's contact stamps and values.
         self.contact_stamps = {a: StampGuard(self.clock.dt_ns, scenario.input_checks) for a in self.all_arms}
         self.contact_bounds = {a: ContactStateBounds(scenario, a) for a in self.all_arms}
@@ -112,6 +116,7 @@ class CoordinatorCore:
         self.alive: dict[str, bool | None] = {a: None for a in self.all_arms}
         self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
         self._advanced_at: dict[str, int] = {}  # arm -> the others' newest stamp at its last state
+        self._first_heard: dict[str, int] = {}  # arm -> the others' newest stamp at its first state
         self.lost: dict[str, dict] = {}  # arm -> {time, why, outcome} of its last loss
         self.fault_log: list[str] = []  # lines for the node to log (and drain)
         self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
@@ -327,15 +332,17 @@ class CoordinatorCore:
             newest = self.sync.newest
             for a, lag in self.sync.lag_ns(members).items():
                 # A coordinator started mid-run matches the arms' topics one after the other
-                # while their states flow: an arm heard of later lags while it catches up. It
-                # is lost only if it has sent nothing while the others moved on by the bound;
-                # one not heard of at all, after UNHEARD_AFTER_S.
+                # while their states flow: an arm heard of later lags while it catches up, and
+                # its first states may come with a gap (seen: 7 steps). It is lost only if it
+                # has sent nothing while the others moved on by the bound, and not within
+                # FIRST_STATES_GRACE_S of its first state; one not heard of at all, after
+                # UNHEARD_AFTER_S.
                 unheard = a not in newest
                 bound = max(self._lost_after_ns, int(UNHEARD_AFTER_S * 1e9)) if unheard else self._lost_after_ns
                 if not unheard:
                     others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
                     moved_on = others - self._advanced_at.get(a, newest[a])
-                    if moved_on <= bound:
+                    if moved_on <= bound or others - self._first_heard.get(a, newest[a]) <= FIRST_STATES_GRACE_S * 1e9:
                         continue
                 if lag > bound and a not in gone and unheard:
                     gone[a] = f"no contact state from it in {lag * 1e-9:.3f} s of the other members' (UNHEARD_AFTER_S)"
@@ -392,14 +399,33 @@ class CoordinatorCore:
     def on_grasp_state(self, arm: str, grasped: bool) -> None:
         self.group.on_grasp_state(arm, grasped)
 
-    def on_capacity(self, arm: str, alpha: np.ndarray) -> bool:
+    def on_capacity(self, arm: str, alpha: np.ndarray, stamp: int | None = None) -> bool:
         """An arm's capacities alpha (32); once every arm has sent them, P of (33)
         becomes diag(1/alpha) (or q - alpha) times the configured factors.
-        Returns whether P changed. Ignored when weights come from the config."""
+        Returns whether P changed. Ignored when weights come from the config.
+        Stamped (the arm's state it was computed at), it is used from that arm's step
+        CAPACITY_DELAY_STEPS later, whenever it arrives before: in lockstep the same step
+        every run, whatever order the topics arrive in (a message and a state of the
+        same arm cross on different topics)."""
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
         if alpha.shape != (6,) or not np.all(np.isfinite(alpha)) or np.any(alpha < 0.0):
             raise ValueError("capacity: 6 finite, non-negative values expected")
+        if stamp is not None and arm in self.group.members:
+            self._capacity_due[arm] = (stamp + CAPACITY_DELAY_STEPS * self.clock.dt_ns, alpha)
+            return False
+        return self._use_capacity(arm, alpha)
+
+    def _use_due_capacities(self) -> bool:
+        """Take in the stamped capacities due at this step; whether P changed."""
+        changed = False
+        for arm, (due, alpha) in list(self._capacity_due.items()):
+            if arm not in self.group.members or self.step_stamps.get(arm, due) >= due:
+                del self._capacity_due[arm]
+                changed = self._use_capacity(arm, alpha) or changed
+        return changed
+
+    def _use_capacity(self, arm: str, alpha: np.ndarray) -> bool:
         self.alphas[arm] = alpha
         if len(self.alphas) < len(self.all_arms):
             return False
@@ -471,6 +497,7 @@ class CoordinatorCore:
             raise ValueError(f"{arm}: contact state {exc}") from None
         # Where the others' stamps stood when this arm last sent (the stale-stamp check).
         self._advanced_at[arm] = max((v for o, v in self.sync.newest.items() if o != arm), default=ns)
+        self._first_heard.setdefault(arm, self._advanced_at[arm])
         if self._gone or self._lost_after_ns:
             self._check_lost()
         return self._maybe_compute()
@@ -523,6 +550,7 @@ class CoordinatorCore:
         k = self.clock.steps_between(self.sync.origin[ref], ns)
         self.last_stamp = ns
         self.step_stamps = {a: v[0] for a, v in step.items() if a in self.all_arms}
+        self.weights_changed = bool(self._capacity_due) and self._use_due_capacities()
         if round(k) % self.period_steps:
             return None  # multi-rate: not this step; the arms keep the newest command
         if self.group.apply_requests(ns):

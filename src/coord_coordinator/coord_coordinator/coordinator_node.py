@@ -349,12 +349,17 @@ class CoordinatorNode(Node):
         if not self._spoken_by_owner(topic(arm, "capacity")):
             return
         try:
-            changed = self.core.on_capacity(arm, msg_to_vec6(msg.wrench.force, msg.wrench.torque))
+            alpha = msg_to_vec6(msg.wrench.force, msg.wrench.torque)
+            changed = self.core.on_capacity(arm, alpha, stamp_ns(msg.header.stamp))
             self._publish_group()
-            if changed and self._log("weights"):
-                self.get_logger().info(f"P from capacities (diagonal): {np.round(self.core.weights, 6).tolist()}")
+            if changed:
+                self._log_weights()
         except ValueError as exc:
             self.rejections.reject(f"{arm}/capacity", exc)
+
+    def _log_weights(self) -> None:
+        if self._log("weights"):
+            self.get_logger().info(f"P from capacities (diagonal): {np.round(self.core.weights, 6).tolist()}")
 
     def _on_mode(self, arm: str, msg: String) -> None:
         if not self._spoken_by_owner(topic(arm, "mode"), "the group stays as it was"):
@@ -424,6 +429,9 @@ class CoordinatorNode(Node):
 
     def _publish(self, out) -> None:
         self._publish_group()  # membership first: a dropped arm waits for this or a command
+        if self.core.weights_changed:
+            self.core.weights_changed = False
+            self._log_weights()
         if out is None:
             return
         dropped = norm(out.f_not_internal)
