@@ -118,6 +118,10 @@ def test_a_stranger_cannot_derail_the_carry(tmp_path):
     assert seen["rejected_contacts"].get("right", 0) >= 1  # 1e12 m: its prediction used instead
     assert rej["coordinator"].get("right/contact_state", 0) >= 3  # the far one, and the two future ones
     assert rej["arm_module_left"].get("left/command", 0) >= 1
+    # The report carries each node's per-topic counters, from its last /diagnostics.
+    counters = r["rejections"]
+    assert counters["/arm_module_left: arm module"]["left/joint_states"] == rej["arm_module_left"]["left/joint_states"]
+    assert counters["/sim_bridge: hardware stand-in"]["left/effort_controller/commands"] >= 1
     # No lasting harm: the arms stayed in the group, the loop never missed a step,
     # and the object stayed on its path with no torque step.
     assert seen["mode_changes"] == {"arm_module_left": [], "arm_module_right": []}

@@ -31,6 +31,7 @@ from coord_common.config import ConfigError, Scenario
 from coord_common.modes import IN_GROUP, LOST
 from coord_eval.evaluator import Evaluator
 from coord_eval.report import build_report, write_outputs
+from coord_eval.series import status_rejections
 from coord_eval.stamp_map import StampMap, driver_clock_is_sim
 from coord_eval.verdict import EXIT_RUN_FAILED, EXIT_USAGE, exit_code, verdict_line
 from coord_ros.bag import bag_topics, merge_recordings, read_bag
@@ -131,6 +132,7 @@ def evaluate_run(
     m = len(junctions)
     switches, events, modes = [], [], {}
     arm_status: dict[str, dict[str, str]] = {}  # each arm module's newest /diagnostics values
+    rejections: dict[str, dict[str, int]] = {}  # per node (its status name): rejected messages per topic
     lost, holds, lost_now = [], [], set()  # lost arms and path holds, from the group notices
     last_stamp = None
     present = bag_topics(merged.bag_dir)
@@ -183,6 +185,7 @@ def evaluate_run(
             events.extend(_events(msg))
         elif kind == "diagnostics":
             for st in msg.status:
+                rejections[st.name] = status_rejections(st)  # each node's last status: its counters
                 if st.name.endswith(": arm module"):
                     kv = {v.key: v.value for v in st.values}
                     if kv.get("arm") in names:
@@ -211,6 +214,7 @@ def evaluate_run(
     sim = _sim_stats(out_dir, ev)
     sim["arm_modules"] = {a: _arm_counters(kv) for a, kv in arm_status.items()}
     report = build_report(scenario, ev, runner, sim, switches, events, recording, failures=failures or ())
+    report["rejections"] = rejections  # (the coordinator's last status is up to its period old)
     if abs(ev.path_delay_s) > 1e-9:  # a held or resumed path: x_d as commanded (path_t of the commands)
         report["path_delay_s"] = round(ev.path_delay_s, 6)
     if lost:  # an arm lost mid-run (docs/modes.md): which, when, what was done

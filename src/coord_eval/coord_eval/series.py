@@ -138,12 +138,17 @@ def last_rejections(bag_dir: str) -> dict[str, dict[str, int]]:
         return out
     for m in read_bag(bag_dir, ["/diagnostics"], decode="rclpy"):
         for st in m.msg.status:
-            counts = {}
-            for kv in st.values:
-                if kv.key.startswith("rejected/"):
-                    try:
-                        counts[kv.key[len("rejected/") :]] = int(kv.value)
-                    except ValueError:
-                        pass
-            out[st.name] = counts
+            out[st.name] = status_rejections(st)
     return out
+
+
+def status_rejections(status) -> dict[str, int]:
+    """A diagnostic_msgs/DiagnosticStatus's per-topic rejection counters (`rejected/<topic>`)."""
+    counts = {}
+    for kv in status.values:
+        if kv.key.startswith("rejected/"):
+            try:
+                counts[kv.key[len("rejected/") :]] = int(kv.value)
+            except ValueError:
+                pass
+    return counts
