@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import scenario_path
-from coord_arm_module.arm_module import COORDINATOR_LOST, STALE, ArmModuleCore
+from coord_arm_module.arm_module import COORDINATOR_LOST, DROPPED, STALE, ArmModuleCore, GroupNotice
 from coord_common.arm_law import arm_torques, resolved_acceleration
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, load_scenario
@@ -153,6 +153,24 @@ def test_the_switch_back_is_ramped_within_the_slew_limit(transport):
     steps = np.max(np.abs(np.diff(np.array(taus), axis=0)), axis=1)
     assert steps.max() <= 1.0 + 1e-9 and core.slew_limited_steps > 0
     assert core.grasp_holds[-1]["to_s"] == pytest.approx(0.005)
+
+
+def test_an_arm_dropped_as_lost_holds_its_joints_without_its_share_until_it_is_back_in(transport):
+    """A module that was stuck (SIGSTOP) and runs again: the coordinator has dropped it and
+    put its share on the others. Its grasp hold would push with its old F_s on top of
+    theirs; it holds its joints instead, as the driver's brake did, and answers at once."""
+    core, q, v = _carrying(transport)
+    assert core.pending is not None  # waiting for command(2), which will not come
+    res = core.on_group(GroupNotice(3 * DT, "lost", False, "lost: its stamps stopped"))
+    assert res.mode == "hold" and res.reason == DROPPED and core.pending is None
+    assert not core.can_hold_grasp()
+    res = core.on_joint_state(4 * DT, q + 0.01, v)  # lockstep: not waited for
+    assert res is not None and res.mode == "hold" and res.reason == DROPPED
+    assert core.grasp_holds == []  # never the grasp hold with the old share
+    # Back in the group (it asked to join again): commands are waited for and used again.
+    core.on_group(GroupNotice(5 * DT, "cooperative", False, ""))
+    assert core.on_joint_state(5 * DT, q, v) is None
+    assert core.on_command(4 * DT, np.zeros(6), F_S).mode == "cooperative"
 
 
 def test_an_arm_not_grasping_or_without_a_share_holds_its_joints(transport):

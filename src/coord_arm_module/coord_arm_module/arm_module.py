@@ -37,7 +37,7 @@ from coord_common.config import ModesSpec, Scenario
 from coord_common.distribution import capacity_alpha
 from coord_common.hardware import HardwareProfile
 from coord_common.input_checks import JointStateBounds, StampGuard, torque_plausible
-from coord_common.modes import COOPERATIVE, GRASP_HOLD, HOLD, INDEPENDENT, JOINING, LEAVING, OUT
+from coord_common.modes import COOPERATIVE, GRASP_HOLD, HOLD, INDEPENDENT, JOINING, LEAVING, LOST, OUT
 from coord_common.se3 import all_finite
 from coord_common.slew import SlewLimiter
 from coord_common.stamps import StepClock, seconds
@@ -49,6 +49,7 @@ HOLD_BEFORE_FIRST_COMMAND = "no coordinator command yet"
 STALE = "no fresh coordinator command"  # realtime: older than stale_after_s
 TIMED_OUT = "coordinator command timed out"  # lockstep: the optional wall-clock backstop
 COORDINATOR_LOST = "coordinator lost"  # lockstep: liveliness lost, or its publisher left
+DROPPED = "dropped from the group as lost"  # the coordinator's notice: its load is on the others
 
 
 @dataclass
@@ -143,6 +144,9 @@ class ArmModuleCore:
         self.slew = SlewLimiter(faults.torque_slew_Nm)
         self.grasp_hold_kp, self.grasp_hold_kv = faults.grasp_hold_kp, faults.grasp_hold_kv
         self.coordinator_alive = True  # lockstep: cleared when the coordinator is lost (the node watches it)
+        # The coordinator's notice that it dropped this arm as lost (it was stuck or gone):
+        # its share is the others' now, so it holds its joints (no F_s) until it is back in.
+        self.dropped = False
         self._grasp_target = None  # the grasp hold's pose (a PoseSample at rest) and feed-forward F_s
         self._grasp_f_s: np.ndarray | None = None
         self.grasp_holds: list[dict] = []  # per hold: from_s, to_s (None while held), steps, reason
@@ -223,11 +227,15 @@ class ArmModuleCore:
                 return self._compute(stamp_ns, q, v, self.commands[wanted], wanted)
             if not self.coordinator_alive:  # nothing to wait for: hold at once
                 return self._coordinator_silent(q, v, COORDINATOR_LOST)
+            if self.dropped:
+                return self._coordinator_silent(q, v, DROPPED)
             self.pending = (stamp_ns, q, v)
             return None
         newest = max(self.commands) if self.commands else None
         if newest is None:
             return self._hold(q, v, HOLD_BEFORE_FIRST_COMMAND)
+        if self.dropped:  # a command from before the drop: its F_s is the others' now
+            return self._coordinator_silent(q, v, DROPPED)
         if stamp_ns - newest > self.stale_ns:
             return self._coordinator_silent(q, v, STALE)
         return self._compute(stamp_ns, q, v, self.commands[newest], newest)
@@ -275,7 +283,12 @@ class ArmModuleCore:
         (`<arm>/set_cooperative` is its service): the arm follows it. Returns a torque
         if a waiting state can now be answered (dropped from the stamp it waits for)."""
         self.group = notice
+        self.dropped = notice.status == LOST
         m = self.control_mode
+        if self.dropped and self.pending is not None:  # its command will not come: hold now
+            ns, q, v = self.pending
+            self.pending = None
+            return self._out(self._coordinator_silent(q, v, DROPPED))
         if notice.status in (JOINING, COOPERATIVE) and m == INDEPENDENT:
             if not self.grasped:
                 self.ignored_notices += 1  # inconsistent with this arm's own state: not taken in
@@ -418,7 +431,12 @@ class ArmModuleCore:
 
     def can_hold_grasp(self) -> bool:
         """In the group, grasping, and with an F_s to carry its share with."""
-        return self.control_mode in (COOPERATIVE, LEAVING) and self.grasped and self._plausible_command is not None
+        return (
+            self.control_mode in (COOPERATIVE, LEAVING)
+            and self.grasped
+            and self._plausible_command is not None
+            and not self.dropped
+        )
 
     def _coordinator_silent(self, q, v, reason: str) -> StepResult:
         """The coordinator's output stopped: the grasp hold for an arm that carries the
