@@ -120,10 +120,20 @@ def test_a_lost_liveliness_drops_the_arm_at_the_next_state_and_it_rejoins_only_b
     assert core.group.status["left"] == COOPERATIVE
     core.on_liveliness("left", True)
     core.on_liveliness("left", False)
-    assert core.group.status["left"] == COOPERATIVE  # acted on at the next state (not at shutdown)
+    assert core.group.status["left"] == COOPERATIVE  # acted on at a later state (not at shutdown)...
     _feed(core, scn, ["right"], [10])
+    assert core.group.status["left"] == COOPERATIVE  # ...once its stamps lag two steps
+    _feed(core, scn, ["right"], [11])
     assert core.group.status["left"] == LOST and "lost liveliness" in core.lost["left"]["why"]
-    _feed(core, scn, ["right"], range(11, 50))  # the stamps alone never judge (lost_after_steps 0)
+    # A module stopped for a while (SIGSTOP) loses its liveliness too, and sends again:
+    # its own state is taken as life, whatever order the regained event comes in.
+    scn2, core2 = _core(lost_after_steps=0)
+    _feed(core2, scn2, ["left", "right"], range(0, 10))
+    core2.on_liveliness("left", True)
+    core2.on_liveliness("left", False)
+    _feed(core2, scn2, ["right", "left"], [10])  # lockstep: its next state just after another's
+    assert core2.group.status["left"] == COOPERATIVE and core2.lost == {}
+    _feed(core, scn, ["right"], range(12, 50))  # the stamps alone never judge (lost_after_steps 0)
     ok, why = core.request_cooperative("left", True)
     assert not ok and "has not regained liveliness" in why
     core.on_liveliness("left", True)
@@ -150,7 +160,7 @@ def test_a_lost_arm_outside_the_group_changes_no_members_and_a_leave_request_is_
     out_arm = next(a for a in scn.arm_names if core.group.status[a] == OUT)
     core.on_liveliness(out_arm, True)
     core.on_liveliness(out_arm, False)
-    _feed(core, scn, scn.arm_names, [0])
+    _feed(core, scn, [a for a in scn.arm_names if a != out_arm], [0])  # (a state of its own: alive)
     assert core.group.status[out_arm] == LOST and core.path.running
     assert "it was not in the group" in core.fault_log[-1]
     assert core.request_cooperative(out_arm, False) == (True, f"{out_arm}: already out of the group (lost)")
@@ -435,3 +445,54 @@ def test_a_killed_arm_module_process_is_lost_by_its_liveliness_and_every_node_ex
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGKILL)
                 p.wait()
+
+
+@pytest.mark.slow
+def test_an_arm_module_process_stopped_for_half_a_second_is_waited_for_in_lockstep(tmp_path):
+    """SIGSTOP the left arm module's process for 0.5 s mid-carry, then SIGCONT (lockstep):
+    its liveliness is lost meanwhile, but it is waited for (the bridge's
+    lockstep_wait_limit_s, 2 s) and, sending again, it is not dropped, whatever order its
+    next state and the liveliness event come in; the run is as an undisturbed one."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from coord_bringup.graph import node_parameters, run_in_process, write_params
+
+    scenario = scenario_path("two_arm_transport")
+    overrides = ["duration=3.5"]
+    path = tmp_path / "params.yaml"
+    write_params(str(path), node_parameters(scenario, overrides, str(tmp_path), "lockstep"))
+    cmd = [sys.executable, "-m", "coord_arm_module.arm_node", "--ros-args", "--params-file", str(path)]
+    with open(tmp_path / "arm_left.log", "w") as log:
+        proc = subprocess.Popen([*cmd, "-r", "__node:=arm_module_left"], stdout=log, stderr=subprocess.STDOUT)
+    state = {}
+
+    def during(nodes, executor):
+        if "stop" not in state and nodes["sim_bridge"].k >= 3000:
+            os.kill(proc.pid, signal.SIGSTOP)
+            state["stop"] = time.monotonic()
+        elif "stop" in state and "cont" not in state and time.monotonic() > state["stop"] + 0.5:
+            os.kill(proc.pid, signal.SIGCONT)
+            state["cont"] = nodes["sim_bridge"].k
+
+    seen = {}
+    try:
+        report = run_in_process(
+            scenario, overrides, str(tmp_path), timeout_s=600, during=during, inspect=seen.update,
+            external=("arm_module_left",),
+        )
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    assert state["cont"] == 3000  # the simulation waited for it
+    assert "lost_arms" not in report and seen["coordinator"].core.lost == {}
+    assert seen["sim_bridge"].missed_steps == 0 and report["missed_steps"] == 0
+    print(f"\nmax position error {report['max_position_error_m'] * 1e3:.4f} mm")
+    assert report["max_position_error_m"] < 1e-4  # as undisturbed (0.027 mm)

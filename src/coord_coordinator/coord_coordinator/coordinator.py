@@ -324,10 +324,23 @@ class CoordinatorCore:
             return "no contact state from it since it was lost"
         return ""
 
+    def _liveliness_loss_due(self, arm: str, members: list[str]) -> bool:
+        """A member's liveliness loss is acted on once its stamps lag another member's by two
+        steps: a module stopped for a while (SIGSTOP) loses its liveliness too, and when it
+        runs again its next state may come just after another arm's (lockstep: one step)."""
+        others = [self.sync.newest[o] for o in members if o != arm and o in self.sync.newest]
+        if arm not in members or not others or arm not in self.sync.newest:
+            return True
+        return max(others) - self.sync.newest[arm] >= 2 * self.clock.dt_ns
+
     def _check_lost(self) -> None:
         """Drop the arms reported gone, and the members whose stamps stopped."""
         members = self.group.members
-        gone = {a: why for a, why in self._gone.items() if self.group.status[a] != LOST}
+        gone = {
+            a: why
+            for a, why in self._gone.items()
+            if self.group.status[a] != LOST and self._liveliness_loss_due(a, members)
+        }
         if self._lost_after_ns and len(members) >= 2:
             newest = self.sync.newest
             for a, lag in self.sync.lag_ns(members).items():
@@ -476,6 +489,9 @@ class CoordinatorCore:
         """An arm's contact state; returns psi and F_s once a step is complete (and due)."""
         if arm not in self.all_arms:
             raise ValueError(f"unknown arm {arm!r}")
+        # A state from it: it lives (a module stopped for a while, SIGSTOP, lost its liveliness
+        # and sends again; the regained event may come after this state).
+        self._gone.pop(arm, None)
         why = self.contact_stamps[arm].check(ns)
         if why is not None:
             raise ValueError(f"{arm}: contact state {why}")
