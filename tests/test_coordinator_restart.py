@@ -186,8 +186,10 @@ def test_a_coordinator_restarted_after_1_s_resumes_the_carry_without_a_jump(tmp_
 @pytest.mark.slow
 def test_a_coordinator_process_killed_with_sigkill_and_started_again_resumes_the_carry(tmp_path):
     """The same with the coordinator in processes of its own: SIGKILL (no goodbye: the dead
-    one's endpoints stay in the graph view for DDS's participant lease), a new process 1 s
-    of the run later."""
+    one's endpoints stay in the graph view for DDS's participant lease), a new process
+    launched 1 s of the run later. Its start-up takes a second or two of wall time while the
+    grasps hold and the simulation runs on (the arms do not wait for an absent coordinator):
+    the run is long enough for it to come up under load."""
     import os
     import signal
     import subprocess
@@ -198,7 +200,7 @@ def test_a_coordinator_process_killed_with_sigkill_and_started_again_resumes_the
     from coord_bringup.graph import node_parameters, run_in_process, write_params
 
     scenario = scenario_path("two_arm_transport")
-    overrides = [f"duration={DURATION}"]
+    overrides = ["duration=10.0"]
     path = tmp_path / "coordinator_params.yaml"
     write_params(str(path), node_parameters(scenario, overrides, str(tmp_path), "lockstep"))
     command = [sys.executable, "-m", "coord_coordinator.coordinator_node", "--ros-args", "--params-file", str(path)]
@@ -235,20 +237,24 @@ def test_a_coordinator_process_killed_with_sigkill_and_started_again_resumes_the
                 p.wait()
     log = (tmp_path / "coordinator_2.log").read_text()
     assert "started mid-run: the path stands at t = 2.9" in log or "started mid-run: the path stands at t = 3.0" in log
-    k_kill, k_back = state["killed"], state["restarted"]
+    k_kill = state["killed"]
     bridge = seen["sim_bridge"]
     assert bridge.missed_steps == 0
+    back = []
     for arm in ("left", "right"):
         arm_core = seen[f"arm_module_{arm}"].core
         (hold,) = arm_core.grasp_holds
         assert hold["to_s"] is not None and arm_core.mode == "cooperative", hold
+        back.append(round(hold["to_s"] * 1000))
+    k_back = max(back)  # the new coordinator's first commands
     k, p = _object_path(tmp_path / "bag")
     at_kill = p[k == k_kill][0]
     down = (k >= k_kill) & (k <= k_back)
     held = np.linalg.norm(p[down] - at_kill, axis=1).max()
     worst = report["verdict"]["checks"]["max_position_error_m"]["measured"]
     print(
-        f"\nSIGKILL at step {k_kill}, new process at {k_back}: max deviation while down {held * 1e3:.2f} mm; "
+        f"\nSIGKILL at step {k_kill}, new process launched at {state['restarted']}, commanding from {k_back}: "
+        f"max deviation while down {held * 1e3:.2f} mm; "
         f"max position error of the run {worst * 1e3:.2f} mm; path delay {report.get('path_delay_s')} s"
     )
     assert held < 0.005 and worst < 0.005 and report["path_delay_s"] > 0.9
