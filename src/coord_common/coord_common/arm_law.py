@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coord_common.arm_model import ArmModel
+from coord_common.linalg import inv, solve
 from coord_common.se3 import scaled_identity
 from coord_common.trajectory import PoseSample, pose_error
 
@@ -46,9 +47,9 @@ def generalized_inverse(arm: ArmModel, damping: float) -> np.ndarray:
     J = arm.J
     lam2 = damping * damping
     if arm.n == 6:
-        return J.T @ np.linalg.inv(J @ J.T + scaled_identity(6, lam2)) if lam2 else np.linalg.inv(J)
-    MinvJt = np.linalg.solve(arm.M, J.T)
-    return MinvJt @ np.linalg.inv(J @ MinvJt + scaled_identity(6, lam2))
+        return J.T @ inv(J @ J.T + scaled_identity(6, lam2)) if lam2 else inv(J)
+    MinvJt = solve(arm.M, J.T)
+    return MinvJt @ inv(J @ MinvJt + scaled_identity(6, lam2))
 
 
 def joint_acceleration(arm: ArmModel, psi: np.ndarray, posture: PostureGains) -> np.ndarray:

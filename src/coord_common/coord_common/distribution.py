@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from coord_common.linalg import solve
 from coord_common.se3 import norm, scaled_identity
 
 
@@ -21,15 +22,15 @@ def weighted_pinv(G: np.ndarray, P: np.ndarray) -> np.ndarray:
     if P.ndim == 1:
         PinvGt = G.T / P[:, None]
     else:
-        PinvGt = np.linalg.solve(P, G.T)
+        PinvGt = solve(P, G.T)
     A = G @ PinvGt
-    return np.linalg.solve(A, PinvGt.T).T  # A symmetric: (A^-1 (P^-1 G^T)^T)^T
+    return solve(A, PinvGt.T).T  # A symmetric: (A^-1 (P^-1 G^T)^T)^T
 
 
 def null_space_projector(G: np.ndarray) -> np.ndarray:
     """Orthogonal projector onto null(G) (the internal forces):
     I - G^T (G G^T)^-1 G, G of full row rank (memo assumption (3))."""
-    return scaled_identity(G.shape[1]) - G.T @ np.linalg.solve(G @ G.T, G)
+    return scaled_identity(G.shape[1]) - G.T @ solve(G @ G.T, G)
 
 
 def internal_force(G: np.ndarray, F_request: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,7 +126,7 @@ def squeeze_free_distribution(G: np.ndarray, f: np.ndarray) -> np.ndarray:
     in the Euclidean metric the report measures internal force with, it is the
     only split whose projection onto null(G) is zero, so it cannot follow a P:
     the freedom to shift load between arms is exactly null(G), docs/distribution.md."""
-    return G.T @ np.linalg.solve(G @ G.T, f)
+    return G.T @ solve(G @ G.T, f)
 
 
 def friction_cone_rows(normal: np.ndarray, mu: float, facets: int = 8) -> np.ndarray:

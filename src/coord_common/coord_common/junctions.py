@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from coord_common.config import ObjectTree
+from coord_common.linalg import solve
 from coord_common.object_model import (
     ObjectModel,
     root_acceleration_from_world,
@@ -122,7 +123,7 @@ class JunctionModel:
         """The object's acceleration under the grasp wrenches F alone: M_o^-1 (G F - N_o) (3).
         Uses the object model's cached M_o, N_o and G: call obj.update(q, v) first."""
         o = self.obj
-        return np.linalg.solve(o.mass_matrix(), o.grasp_map() @ F - o.nonlinear_effects())
+        return solve(o.mass_matrix(), o.grasp_map() @ F - o.nonlinear_effects())
 
     def locate(self, q: np.ndarray) -> None:
         """Place the junction frames and the grasps at configuration q (for `frames`,

@@ -33,6 +33,7 @@ from coord_common.distribution import (
     weighted_pinv,
 )
 from coord_common.junctions import JunctionModel, part_mass_shares, path_samples, peak_part_inertial_force
+from coord_common.linalg import solve
 from coord_common.object_model import (
     ObjectModel,
     root_acceleration_from_world,
@@ -227,7 +228,7 @@ class CoordinatorLaw:
 
         jm, m = self.junctions, self.model
         F0 = weighted_pinv(G, P) @ f + F_Ic
-        a = np.linalg.solve(m.mass_matrix(), f - m.nonlinear_effects())
+        a = solve(m.mass_matrix(), f - m.nonlinear_effects())
         W0 = jm.wrenches(self._q, self._v, a, F0)
         F = junction_relief_split(G, F0, jm.external_map(), self.junction_targets.ravel(), W0.ravel())
         return F - F_Ic
