@@ -24,6 +24,7 @@ class SlewLimiter:
         # With the actuator limits, the reference is what the actuator applied (clipped),
         # so a command beyond a limit is not followed out of it.
         self.limits = None if limits is None else np.asarray(limits, dtype=float)
+        self._lower = None if limits is None else -self.limits  # made once: clip(x, lower, limits) per step
         self.last: np.ndarray | None = None
         self.limited_steps = 0
         self.largest_cut = 0.0  # N·m: the most taken off one joint in one step
@@ -35,10 +36,11 @@ class SlewLimiter:
             out, limited = tau, False
         else:
             # Against what the actuator will apply: a command that stays beyond a limit is no step.
-            d = (tau if self.limits is None else np.clip(tau, -self.limits, self.limits)) - last
+            # ndarray.clip is what np.clip calls (the same numbers), without its ~2 us of dispatch
+            d = (tau if self.limits is None else tau.clip(self._lower, self.limits)) - last
             # A step at the bound, rounded (last + L − last), is not a cut: 1e-9 N·m of slack.
             over = np.abs(d) > self.max_step + 1e-9
-            limited = bool(np.any(over))
+            limited = bool(over.any())
             out = tau  # untouched when within the bound: bit for bit what came in
             if limited:
                 out = np.where(over, last + np.sign(d) * self.max_step, tau)
@@ -48,7 +50,7 @@ class SlewLimiter:
                     out = np.where(past, np.nextafter(out, last), out)
                 self.limited_steps += 1
                 self.largest_cut = max(self.largest_cut, float(np.max(np.abs(out - tau))))
-        self.last = out if self.limits is None else np.clip(out, -self.limits, self.limits)
+        self.last = out if self.limits is None else out.clip(self._lower, self.limits)
         return out, limited
 
     def reset(self) -> None:
