@@ -29,12 +29,23 @@ def load_placed_model(urdf: str, base: pin.SE3, gravity: np.ndarray | None = Non
     return model
 
 
+def lower_triangle(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """symmetric_from_upper's `lower` for n x n matrices: the flat indices of the strict
+    lower triangle, and of their mirror images in the upper one."""
+    r, c = np.tril_indices(n, -1)
+    return r * n + c, c * n + r
+
+
 def symmetric_from_upper(dst: np.ndarray, upper: np.ndarray, lower: tuple[np.ndarray, np.ndarray]) -> None:
-    """dst = the symmetric matrix whose upper triangle (with the diagonal) is `upper`'s
-    (crba fills only that); `lower` = np.tril_indices(n, -1). The same numbers as
-    triu(M) + triu(M, 1).T, without its ~20 us of temporaries."""
+    """dst (C-contiguous) = the symmetric matrix whose upper triangle (with the diagonal)
+    is `upper`'s (crba fills only that); `lower` = lower_triangle(n). The same numbers as
+    triu(M) + triu(M, 1).T, without its ~20 us of temporaries; the mirror copy through
+    flat indices costs 0.9 us against 2.4 us for a 2-D fancy index (timeit here)."""
+    if not dst.flags.c_contiguous:  # reshape would copy, and the mirror would be lost
+        raise ValueError("symmetric_from_upper: dst must be C-contiguous")
     dst[:] = upper
-    dst[lower] = dst.T[lower]
+    flat = dst.reshape(-1)
+    flat[lower[0]] = flat[lower[1]]
 
 
 def order_joint_state(expected: list[str], names, position, velocity) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +107,7 @@ class ArmModel:
         self.J = np.zeros((6, self.n))
         self.Jdot_qdot = np.zeros(6)
         self.M = np.zeros((self.n, self.n))
-        self._lower = np.tril_indices(self.n, -1)
+        self._lower = lower_triangle(self.n)
         self.N = np.zeros(self.n)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:

@@ -23,7 +23,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
-from coord_common.arm_model import symmetric_from_upper
+from coord_common.arm_model import lower_triangle, symmetric_from_upper
 from coord_common.config import JointSpec, ObjectSpec, Scenario
 from coord_common.se3 import cross3
 
@@ -63,7 +63,7 @@ class ObjectModel:
         self.G = np.zeros((self.nv, 6 * self.k))
         self.drift = np.zeros(6 * self.k)
         self.M = np.zeros((self.nv, self.nv))
-        self._lower = np.tril_indices(self.nv, -1)
+        self._lower = lower_triangle(self.nv)
         self.N = np.zeros(self.nv)
 
     @classmethod
