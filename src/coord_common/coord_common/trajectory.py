@@ -74,13 +74,14 @@ class SE3Trajectory:
 
     def sample(self, t: float) -> PoseSample:
         z = np.zeros(3)
-        if len(self.times) == 1 or t >= self.times[-1]:
+        times = self._times  # Python floats: the same numbers as the array's, without numpy scalar arithmetic
+        if len(times) == 1 or t >= times[-1]:
             return PoseSample(self.positions[-1], self.rotations[-1], z, z, z, z)
-        if t <= self.times[0]:
+        if t <= times[0]:
             return PoseSample(self.positions[0], self.rotations[0], z, z, z, z)
-        i = bisect_right(self._times, t) - 1
-        T = self.times[i + 1] - self.times[i]
-        s, ds, dds = min_jerk((t - self.times[i]) / T)
+        i = bisect_right(times, t) - 1
+        T = times[i + 1] - times[i]
+        s, ds, dds = min_jerk((t - times[i]) / T)
         sd, sdd = ds / T, dds / (T * T)
         dp = self.positions[i + 1] - self.positions[i]
         w_world = self.rotations[i] @ self.axes[i]
