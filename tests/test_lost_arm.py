@@ -472,7 +472,7 @@ def test_an_arm_module_process_stopped_for_half_a_second_is_waited_for_in_lockst
     def during(nodes, executor):
         if "stop" not in state and nodes["sim_bridge"].k >= 3000:
             os.kill(proc.pid, signal.SIGSTOP)
-            state["stop"] = time.monotonic()
+            state["stop"], state["k"] = time.monotonic(), nodes["sim_bridge"].k
         elif "stop" in state and "cont" not in state and time.monotonic() > state["stop"] + 0.5:
             os.kill(proc.pid, signal.SIGCONT)
             state["cont"] = nodes["sim_bridge"].k
@@ -491,7 +491,8 @@ def test_an_arm_module_process_stopped_for_half_a_second_is_waited_for_in_lockst
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    assert state["cont"] == 3000  # the simulation waited for it
+    # The simulation waited for it (at most the step whose torque it had sent when stopped).
+    assert state["cont"] <= state["k"] + 1, state
     assert "lost_arms" not in report and seen["coordinator"].core.lost == {}
     assert seen["sim_bridge"].missed_steps == 0 and report["missed_steps"] == 0
     print(f"\nmax position error {report['max_position_error_m'] * 1e3:.4f} mm")
