@@ -8,12 +8,10 @@ commands it."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
-from conftest import scenario_path
+from conftest import NodeProcesses, scenario_path, stop_node_at
 from coord_common.cell import initial_grasp_pose
 from coord_common.config import load_scenario
 from coord_common.modes import PATH_COMMANDED, PATH_HELD, PATH_IDLE
@@ -128,26 +126,20 @@ def test_a_coordinator_restarted_after_1_s_resumes_the_carry_without_a_jump(tmp_
     scenario = scenario_path("two_arm_transport")
     overrides = [f"duration={DURATION}"]
     params = node_parameters(scenario, overrides, str(tmp_path), "lockstep")
-    state = {}
+    stop, state = stop_node_at("coordinator", KILL_AT)
 
     def during(nodes, executor):
-        k = nodes["sim_bridge"].k
-        if "killed" not in state and k >= KILL_AT:
-            state["node"] = nodes.pop("coordinator")
-            executor.remove_node(state["node"])  # it runs no more callbacks...
-            state["killed"], state["t"] = k, time.monotonic()
-        elif "node" in state and time.monotonic() > state["t"] + 0.1:
-            state.pop("node").destroy_node()  # ...and its publishers leave the graph (a process that exits)
-        elif "killed" in state and "restarted" not in state and k >= state["killed"] + DOWN_STEPS:
+        stop(nodes, executor)
+        if "k" in state and "restarted" not in state and nodes["sim_bridge"].k >= state["k"] + DOWN_STEPS:
             p = [Parameter(n, value=v) for n, v in parameters_of(params, "coordinator").items()]
             node = CoordinatorNode(parameter_overrides=p, context=nodes["sim_bridge"].context)
             nodes["coordinator"] = node
             executor.add_node(node)
-            state["restarted"] = k
+            state["restarted"] = nodes["sim_bridge"].k
 
     seen = {}
     report = run_in_process(scenario, overrides, str(tmp_path), timeout_s=600, during=during, inspect=seen.update)
-    k_kill, k_back = state["killed"], state["restarted"]
+    k_kill, k_back = state["k"], state["restarted"]
     core = seen["coordinator"].core
     bridge = seen["sim_bridge"]
     # The new coordinator took the path over where the arms held it: the kill's path time.
@@ -190,51 +182,33 @@ def test_a_coordinator_process_killed_with_sigkill_and_started_again_resumes_the
     launched 1 s of the run later. Its start-up takes a second or two of wall time while the
     grasps hold and the simulation runs on (the arms do not wait for an absent coordinator):
     the run is long enough for it to come up under load."""
-    import os
     import signal
-    import subprocess
-    import sys
 
     from test_faults_arm_graph import _applied_torque_steps, _object_path
 
-    from coord_bringup.graph import node_parameters, run_in_process, write_params
+    from coord_bringup.graph import run_in_process
 
     scenario = scenario_path("two_arm_transport")
     overrides = ["duration=10.0"]
-    path = tmp_path / "coordinator_params.yaml"
-    write_params(str(path), node_parameters(scenario, overrides, str(tmp_path), "lockstep"))
-    command = [sys.executable, "-m", "coord_coordinator.coordinator_node", "--ros-args", "--params-file", str(path)]
-    procs, state = [], {}
-
-    def start(name):
-        with open(tmp_path / f"{name}.log", "w") as log:
-            procs.append(subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT))
+    processes = NodeProcesses(tmp_path, scenario, overrides)
+    first = processes.start("coord_coordinator.coordinator_node", "coordinator_1")
+    state = {}
 
     def during(nodes, executor):
         k = nodes["sim_bridge"].k
         if "killed" not in state and k >= KILL_AT:
-            os.kill(procs[0].pid, signal.SIGKILL)
+            first.send_signal(signal.SIGKILL)
             state["killed"] = k
         elif "killed" in state and "restarted" not in state and k >= state["killed"] + DOWN_STEPS:
-            start("coordinator_2")
+            processes.start("coord_coordinator.coordinator_node", "coordinator_2")
             state["restarted"] = k
 
-    start("coordinator_1")
     seen = {}
-    try:
+    with processes:
         report = run_in_process(
             scenario, overrides, str(tmp_path), timeout_s=600, during=during, inspect=seen.update,
             external=("coordinator",),
         )
-    finally:
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
     log = (tmp_path / "coordinator_2.log").read_text()
     assert "started mid-run: the path stands at t = 2.9" in log or "started mid-run: the path stands at t = 3.0" in log
     k_kill = state["killed"]

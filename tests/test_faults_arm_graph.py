@@ -7,14 +7,12 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
-from conftest import scenario_path
+from conftest import NodeProcesses, scenario_path, stop_node_at
 from coord_arm_module.arm_module import COORDINATOR_LOST
 from coord_bringup.graph import run_in_process
 from coord_ros.bag import read_bag
@@ -44,17 +42,7 @@ def _applied_torque_steps(bag, arm):
 
 
 def test_a_dead_coordinator_leaves_the_object_carried_by_the_grasp_holds(tmp_path, capfd):
-    killed = {}
-
-    def during(nodes, executor):
-        if not killed and nodes["sim_bridge"].k >= KILL_AT:
-            killed["node"] = nodes.pop("coordinator")
-            executor.remove_node(killed["node"])  # it runs no more callbacks...
-            killed["k"], killed["t"] = nodes["sim_bridge"].k, time.monotonic()
-        elif "node" in killed and time.monotonic() > killed["t"] + 0.1:
-            # ...and, once the events it had queued are gone, its publishers leave the graph (a process that exits)
-            killed.pop("node").destroy_node()
-
+    during, killed = stop_node_at("coordinator", KILL_AT)
     seen = {}
     report = run_in_process(
         scenario_path("two_arm_transport"),
@@ -111,18 +99,10 @@ def test_a_coordinator_killed_with_sigkill_is_seen_by_liveliness_and_the_grasps_
     """The coordinator in a process of its own, killed with SIGKILL mid-carry: no goodbye
     reaches the graph, its publisher stays in the graph view; the arm modules learn of it
     from DDS liveliness (lease 0.3 s), stop waiting, and hold their grasps."""
-    from coord_bringup.graph import node_parameters, write_params
-
     scenario = scenario_path("two_arm_transport")
     overrides = [f"duration={DURATION}"]
-    path = tmp_path / "coordinator_params.yaml"
-    write_params(str(path), node_parameters(scenario, overrides, str(tmp_path), "lockstep"))
-    with open(tmp_path / "coordinator.log", "w") as log:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "coord_coordinator.coordinator_node", "--ros-args", "--params-file", str(path)],
-            stdout=log,
-            stderr=subprocess.STDOUT,
-        )
+    processes = NodeProcesses(tmp_path, scenario, overrides)
+    proc = processes.start("coord_coordinator.coordinator_node", "coordinator")
     killed, lost = {}, {}
 
     def during(nodes, executor):
@@ -142,7 +122,7 @@ def test_a_coordinator_killed_with_sigkill_is_seen_by_liveliness_and_the_grasps_
                 killed["k"], killed["t"] = nodes["sim_bridge"].k, time.monotonic()
 
     seen = {}
-    try:
+    with processes:
         report = run_in_process(
             scenario,
             overrides,
@@ -152,9 +132,6 @@ def test_a_coordinator_killed_with_sigkill_is_seen_by_liveliness_and_the_grasps_
             inspect=seen.update,
             external=("coordinator",),
         )
-    finally:
-        proc.kill()
-        proc.wait()
     for arm in ("left", "right"):
         t, how = lost[arm]
         print(f"\n{arm}: coordinator lost ({how}) {t - killed['t']:.3f} s after SIGKILL")
@@ -217,16 +194,7 @@ def test_in_realtime_a_dead_coordinators_stale_commands_end_in_the_grasp_hold(tm
     and stays carried, and no applied torque steps by more than the slew limit."""
     from coord_arm_module.arm_module import STALE
 
-    killed = {}
-
-    def during(nodes, executor):
-        if not killed and nodes["sim_bridge"].k >= KILL_AT:
-            killed["node"] = nodes.pop("coordinator")
-            executor.remove_node(killed["node"])
-            killed["k"], killed["t"] = nodes["sim_bridge"].k, time.monotonic()
-        elif "node" in killed and time.monotonic() > killed["t"] + 0.1:
-            killed.pop("node").destroy_node()
-
+    during, killed = stop_node_at("coordinator", KILL_AT)
     seen = {}
     report = run_in_process(
         scenario_path("two_arm_transport"),

@@ -453,44 +453,31 @@ def test_an_arm_module_process_stopped_for_half_a_second_is_waited_for_in_lockst
     its liveliness is lost meanwhile, but it is waited for (the bridge's
     lockstep_wait_limit_s, 2 s) and, sending again, it is not dropped, whatever order its
     next state and the liveliness event come in; the run is as an undisturbed one."""
-    import os
     import signal
-    import subprocess
-    import sys
 
-    from coord_bringup.graph import node_parameters, run_in_process, write_params
+    from conftest import NodeProcesses
+    from coord_bringup.graph import run_in_process
 
     scenario = scenario_path("two_arm_transport")
     overrides = ["duration=3.5"]
-    path = tmp_path / "params.yaml"
-    write_params(str(path), node_parameters(scenario, overrides, str(tmp_path), "lockstep"))
-    cmd = [sys.executable, "-m", "coord_arm_module.arm_node", "--ros-args", "--params-file", str(path)]
-    with open(tmp_path / "arm_left.log", "w") as log:
-        proc = subprocess.Popen([*cmd, "-r", "__node:=arm_module_left"], stdout=log, stderr=subprocess.STDOUT)
+    processes = NodeProcesses(tmp_path, scenario, overrides)
+    proc = processes.start("coord_arm_module.arm_node", "arm_left", "-r", "__node:=arm_module_left")
     state = {}
 
     def during(nodes, executor):
         if "stop" not in state and nodes["sim_bridge"].k >= 3000:
-            os.kill(proc.pid, signal.SIGSTOP)
+            proc.send_signal(signal.SIGSTOP)
             state["stop"], state["k"] = time.monotonic(), nodes["sim_bridge"].k
         elif "stop" in state and "cont" not in state and time.monotonic() > state["stop"] + 0.5:
-            os.kill(proc.pid, signal.SIGCONT)
+            proc.send_signal(signal.SIGCONT)
             state["cont"] = nodes["sim_bridge"].k
 
     seen = {}
-    try:
+    with processes:
         report = run_in_process(
             scenario, overrides, str(tmp_path), timeout_s=600, during=during, inspect=seen.update,
             external=("arm_module_left",),
         )
-    finally:
-        proc.send_signal(signal.SIGCONT)
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
     # The simulation waited for it (at most the step whose torque it had sent when stopped).
     assert state["cont"] <= state["k"] + 1, state
     assert "lost_arms" not in report and seen["coordinator"].core.lost == {}
