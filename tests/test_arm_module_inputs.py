@@ -50,6 +50,9 @@ def test_out_of_order_and_future_messages_are_rejected(core):
         core.on_command(0, np.full(6, np.inf), np.zeros(6))
     with pytest.raises(InputError, match="6 finite"):
         core.on_command(0, np.zeros(5), np.zeros(6))
+    for bad in (float("nan"), -1.0):
+        with pytest.raises(InputError, match="path_t .* is not a finite time >= 0"):
+            core.on_command(0, np.zeros(6), np.zeros(6), bad)
 
 
 def test_lockstep_uses_the_previous_steps_command_and_waits_for_it(core):

@@ -72,6 +72,24 @@ def test_capacity_weights_shift_the_load_to_the_stronger_arm(transport):
     assert not CoordinatorCore(transport).on_capacity("left", np.full(6, 1.0))
 
 
+def test_a_stamped_capacity_is_used_from_that_arms_step_two_later(transport):
+    """Lockstep is the same every run whatever order a capacity and the next states arrive
+    in: a capacity stamped s changes P from the arm's step stamped s + 2 dt on."""
+    scn = dataclasses.replace(transport, distribution=dataclasses.replace(transport.distribution, weights="capacity"))
+    core = CoordinatorCore(scn)
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
+    dt = core.clock.dt_ns
+    for a, alpha in (("left", 300.0), ("right", 100.0)):
+        assert not core.on_capacity(a, np.full(6, alpha), stamp=0)  # due at 2 dt: P unchanged
+    base = core.weights.copy()
+    for k in range(3):
+        core.on_contact("left", k * dt, X["left"], np.zeros(6))
+        core.on_contact("right", k * dt, X["right"], np.zeros(6))
+        assert core.weights_changed == (k == 2), k
+        expected = base if k < 2 else np.r_[np.full(6, 1 / 300), np.full(6, 1 / 100)]
+        np.testing.assert_allclose(core.weights, expected)
+
+
 def test_infeasible_qp_falls_back_to_the_weighted_pseudo_inverse(transport):
     scn = dataclasses.replace(transport, distribution=dataclasses.replace(transport.distribution, method="qp"))
     core = CoordinatorCore(scn)

@@ -234,6 +234,18 @@ def test_a_killed_node_leaves_its_flushed_prefix(tmp_path):
     assert result.topics["/left/joint_states"] >= 30 - 4
 
 
+def test_a_node_restarted_in_the_run_adds_a_part_of_its_own(tmp_path):
+    """A coordinator brought back mid-run records beside the first one's part (not over it)."""
+    rec = tmp_path / "rec"
+    for k in range(2):
+        with Recorder(rec, "/coordinator") as r:
+            ch = r.channel("/coordinator/internal_force", Float64MultiArray, CONTROL_QOS)
+            r.record(ch, Float64MultiArray(data=[float(k)]), k * DT_NS)
+    assert sorted(p.name for p in rec.iterdir()) == ["coordinator.2.coordrec", "coordinator.coordrec"]
+    result = merge_recordings(rec, tmp_path / "bag")
+    assert result.topics["/coordinator/internal_force"] == 2
+
+
 def test_bad_parts_and_existing_bags_are_refused_clearly(tmp_path):
     rec = tmp_path / "rec"
     rec.mkdir()

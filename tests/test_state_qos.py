@@ -127,3 +127,16 @@ def test_the_arm_module_takes_a_gripper_state_from_the_cli(ros):
     finally:
         ex.remove_node(arm)
         arm.destroy_node()
+
+
+def test_lockstep_control_subscriptions_keep_all_and_realtime_the_newest():
+    """A flood on a control topic must never displace a step's good message in lockstep
+    (a keep-last 200 reader lost 6 steps of 4000 at 10 kHz); realtime takes the newest."""
+    from rclpy.qos import HistoryPolicy
+
+    from coord_ros.ros_io import contact_sub_qos, control_sub_qos
+
+    for qos in (control_sub_qos("lockstep"), contact_sub_qos("lockstep")):
+        assert qos.history == HistoryPolicy.KEEP_ALL
+    for qos in (control_sub_qos("realtime"), contact_sub_qos("realtime")):
+        assert qos.history == HistoryPolicy.KEEP_LAST and qos.depth == 1

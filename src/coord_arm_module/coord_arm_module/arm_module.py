@@ -66,7 +66,7 @@ class GroupNotice:
     """What the coordinator says of this arm (its /coordinator/group message)."""
 
     stamp_ns: int  # first stamp the status applies to
-    status: str  # out | joining | cooperative | leaving
+    status: str  # out | joining | cooperative | leaving | lost
     can_leave: bool
     note: str
 
