@@ -99,6 +99,22 @@ def test_an_arm_heard_of_later_is_not_lost_while_it_catches_up_but_one_that_stop
     assert list(core.lost) == ["right"] and "lags the other members' by 69 steps" in core.lost["right"]["why"]
 
 
+def test_before_its_first_step_a_start_mid_run_judges_no_heard_arm_by_its_stamps():
+    """A SIGKILL restart under load: right's first state came, then none for 101 steps
+    while left's backlog was taken (the gate still closed): not a reason to drop it."""
+    scn, core = _core()
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arms}
+    for k in range(0, 100):
+        core.on_contact("left", k * DT, X["left"], np.zeros(6))
+    core.on_contact("right", 100 * DT, X["right"], np.zeros(6))
+    for k in range(100, 300):  # (StepSync keeps 256 pending: left's state of step 100 stays)
+        core.on_contact("left", k * DT, X["left"], np.zeros(6))
+    assert core.lost == {} and core.last_stamp is None
+    core.on_path_time("left", PATH_HELD, 0, 3.0)
+    assert core.on_path_time("right", PATH_HELD, 0, 3.0) is not None  # its step at 100
+    assert core.members == ["left", "right"] and core.last_stamp == 100 * DT
+
+
 def test_a_path_time_is_checked():
     _, core = _core()
     with pytest.raises(ValueError, match="unknown arm"):

@@ -346,13 +346,15 @@ class CoordinatorCore:
             for a, lag in self.sync.lag_ns(members).items():
                 # A coordinator started mid-run matches the arms' topics one after the other
                 # while their states flow: an arm heard of later lags while it catches up, and
-                # its first states may come with a gap (seen: 7 steps). It is lost only if it
-                # has sent nothing while the others moved on by the bound, and not within
-                # FIRST_STATES_GRACE_S of its first state; one not heard of at all, after
-                # UNHEARD_AFTER_S.
+                # its first states may come with a gap (seen: 7 and 101 steps). It is lost only
+                # once a step has been formed, if it has sent nothing while the others moved on
+                # by the bound, and not within FIRST_STATES_GRACE_S of its first state; one not
+                # heard of at all, after UNHEARD_AFTER_S.
                 unheard = a not in newest
                 bound = max(self._lost_after_ns, int(UNHEARD_AFTER_S * 1e9)) if unheard else self._lost_after_ns
                 if not unheard:
+                    if self.last_stamp is None:
+                        continue
                     others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
                     moved_on = others - self._advanced_at.get(a, newest[a])
                     if moved_on <= bound or others - self._first_heard.get(a, newest[a]) <= FIRST_STATES_GRACE_S * 1e9:
