@@ -32,8 +32,10 @@ from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
 from coord_common.slew import SlewLimiter
 
-# The hold: stiff as a brake (50 rad/s, critically damped; times M), as a real robot stops on a dead controller.
-HOLD_KP, HOLD_KV = 2500.0, 100.0  # 1/s^2, 1/s
+# The hold: firm as a robot's stop on a dead controller (20 rad/s, critically damped; times M). Not
+# stiffer: at 50 rad/s, an arm held so while it still grasped the box, against its partner under the
+# object law, went into a growing oscillation in realtime (docs/hardware.md, "the watchdog").
+HOLD_KP, HOLD_KV = 400.0, 40.0  # 1/s^2, 1/s
 
 
 @dataclass
