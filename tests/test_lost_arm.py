@@ -75,10 +75,11 @@ def test_a_member_whose_stamps_stop_is_lost_and_the_path_held_while_it_still_gra
     assert core.group.status["left"] == LOST and core.members == ["right"]
     assert out is not None and out.psi.shape == (6,)  # computed at once for the rest, from right's newest
     assert core.last_stamp == 105 * DT and core.group.needed() == ["right"]
-    (line,) = core.fault_log
+    line, held = core.fault_log
     assert "left lost at t = 0.099 s" in line and "lags the other members' by 6 steps" in line
     assert "holding the object where it is" in line and "left still grasps the object" in line
     assert core.path.mode == "hold" and core.lost["left"]["time"] == pytest.approx(0.099)
+    assert "the path is held at t = 0.099 s, the nearest point of it to the object" in held  # at rest there
     status = core.group.group_status()
     assert status["left"]["status"] == LOST and status["left"]["note"].startswith("lost: ")
     assert status["right"]["note"].startswith("holding: the path stopped at t = 0.099 s")
@@ -98,6 +99,40 @@ def test_a_member_whose_stamps_stop_is_lost_and_the_path_held_while_it_still_gra
     assert core.path.mode == "run" and core._last_t == pytest.approx(core._last_run_t - 0.301 - 0.5 * RESUME_RAMP_S)
 
 
+MOVING = (
+    "trajectory.waypoints=[{time: 0.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]},"
+    " {time: 1.0, position: [0.0, 0.15, 0.45], rpy: [0.0, 0.0, 0.0]}]"
+)
+
+
+def test_a_path_held_for_a_lost_arm_stands_where_the_object_went_on_to():
+    """The loss is seen `lost_after_steps` after the last step computed; meanwhile the arms ran on
+    their last commands and the object went on along the path. The path is held at the path time
+    nearest the object then, not where the last step left it: pulling the box back (about 20 mm,
+    realtime) against the lost arm's brake went into a growing oscillation and dropped it."""
+    import pinocchio as pin
+
+    scn, core = _core(MOVING, lost_after_steps=50)
+    traj = core.law.trajectory
+
+    def feed(arms, steps):
+        for k in steps:
+            d = traj.sample(k * 1e-3)
+            X = pin.SE3(d.rotation, d.position)
+            twist = np.concatenate([d.velocity, d.angular_velocity])  # no rotation: each grasp's too
+            for a in arms:
+                core.on_contact(a, k * DT, X * scn.object.grasp_in_root(scn.arms[a].grasp), twist)
+
+    feed(["left", "right"], range(0, 401))
+    feed(["right"], range(401, 452))  # left stopped at t = 0.4 s, moving at 0.55 m/s
+    assert core.group.status["left"] == LOST and core.path.mode == "hold"
+    assert "the path stopped at t = 0.400 s" in core.fault_log[0]
+    assert "the path is held at t = 0.451 s, the nearest point of it to the object" in core.fault_log[1]
+    assert core._last_t == pytest.approx(0.451)
+    feed(["right"], range(452, 460))
+    assert core._last_t == pytest.approx(0.451)  # held there
+
+
 def test_the_rest_carry_on_when_the_path_is_at_rest_and_hold_when_they_cannot_carry_the_load():
     scn, core = _core(STATIC)  # (past FIRST_STATES_GRACE_S: stamps count from 0.1 s on)
     _feed(core, scn, ["left", "right"], range(0, 150))
@@ -107,7 +142,7 @@ def test_the_rest_carry_on_when_the_path_is_at_rest_and_hold_when_they_cannot_ca
     scn, core = _core("modes.leave_utilization_max=0.05")
     _feed(core, scn, ["left", "right"], range(0, 150))
     _feed(core, scn, ["right"], range(150, 156))
-    assert core.path.mode == "hold" and "right would need" in core.fault_log[-1]
+    assert core.path.mode == "hold" and "right would need" in core.fault_log[-2]
     core.on_grasp_state("left", False)
     _feed(core, scn, ["right"], range(156, 170))
     assert core.path.mode == "hold"  # letting go changes nothing: the rest cannot carry it
@@ -314,11 +349,12 @@ def test_three_arms_lose_the_ur5e_mid_lift_hold_until_it_lets_go_then_carry_on(t
     assert 0.0 <= lost["time"] - done["kill"] * 1e-3 <= 0.01
     assert report["group_history"][-1]["members"] == ["left", "right"]
     assert report["path_holds"] and report["path_holds"][0]["note"].startswith("holding: the path stopped")
-    assert [m for _, m, _ in core.path.changes] == ["hold", "ramp"]
+    assert [m for _, m, _ in core.path.changes] == ["hold", "ramp"]  # one hold, moved to where the box was
     assert core.path.mode == "run" and core.members == ["left", "right"]
     dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
-    assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 6.1 mm (during the hold), 0.01 mm at the end
+    print(f"\nafter the kill: max deviation {after[:, 1].max() * 1e3:.2f} mm, at the end {after[-1, 1] * 1e3:.2f} mm")
+    assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 7.4 mm (during the hold), 0.01 mm at the end
     assert after[-1, 1] < 0.001
     assert dev[dev[:, 0] < done["kill"] * 1e-3][:, 1].max() < 0.001
 
@@ -338,7 +374,8 @@ def test_the_transport_losing_one_arm_holds_the_box_where_it_is(tmp_path):
     assert core.group.group_status()["right"]["note"].startswith("holding: the path stopped at t = 0.60")
     dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
-    assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 6.8 mm, 5.2 mm at the end
+    print(f"\nafter the kill: max deviation {after[:, 1].max() * 1e3:.2f} mm, at the end {after[-1, 1] * 1e3:.2f} mm")
+    assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 8.1 mm, 5.0 mm at the end
     assert seen["sim_bridge"].driver.summary()["right"]["watchdog_trips"] == 0  # commanded all along
 
 
@@ -386,7 +423,8 @@ def test_three_arms_losing_an_iiwa_the_rest_cannot_carry_hold_the_box(tmp_path):
     assert "front would need" in core.lost["left"]["outcome"] and core._held_for == ("left", False)
     dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
-    assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 7.7 mm, 3.4 mm at the end
+    print(f"\nafter the kill: max deviation {after[:, 1].max() * 1e3:.2f} mm, at the end {after[-1, 1] * 1e3:.2f} mm")
+    assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 8.9 mm, 3.1 mm at the end
 
 
 @pytest.mark.slow

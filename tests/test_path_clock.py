@@ -45,3 +45,14 @@ def test_a_resume_needs_a_ramp():
     c.hold(1.0)
     with pytest.raises(ValueError, match="ramp_s"):
         c.resume(2.0, 0.0)
+
+
+def test_a_held_path_moved_stands_at_its_new_time_and_resumes_from_there():
+    c = PathClock()
+    with pytest.raises(ValueError, match="not held"):
+        c.move_hold(1.0)
+    c.hold(1.0)
+    c.move_hold(1.25)  # the object went on to X(1.25) before the hold was decided
+    assert c.at(3.0) == (1.25, 0.0, 0.0) and c.changes == [(1.0, "hold", 1.25)]
+    c.resume(3.0, 0.5)
+    assert c.at(3.0)[0] == pytest.approx(1.25) and c.at(4.0)[0] == pytest.approx(1.25 + 1.0 - 0.25)

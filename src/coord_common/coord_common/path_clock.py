@@ -58,6 +58,14 @@ class PathClock:
         self.mode, self._t0, self._ramp_s = RAMP, t, ramp_s
         self.changes.append((t, RAMP, self._tau0))
 
+    def move_hold(self, tau: float) -> None:
+        """A held path stands at tau instead, from now on (the same hold: its change says so)."""
+        if self.mode != HOLD:
+            raise ValueError("move_hold: the path is not held")
+        self._tau0 = tau
+        t, _, _ = self.changes[-1]
+        self.changes[-1] = (t, HOLD, tau)
+
     def start_at(self, t: float, tau: float) -> None:
         """Continue a run that was under way: at run time t the path stands at tau, held."""
         self.mode, self._t0, self._tau0 = HOLD, t, tau

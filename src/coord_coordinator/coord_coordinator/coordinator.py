@@ -47,6 +47,7 @@ from coord_coordinator.group import GroupMembership
 from coord_coordinator.sync import StepSync
 
 CAPACITY_DELAY_STEPS = 2  # a capacity stamped s is used from the step stamped s + 2 dt (on_capacity)
+HOLD_SEARCH_S = 1.0  # how far along the path a lost arm's hold looks for where the object is
 LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of the path
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
 UNHEARD_AFTER_S = 1.0  # a member not heard of at all is lost after this much of the others' time
@@ -120,6 +121,10 @@ class CoordinatorCore:
         self.lost: dict[str, dict] = {}  # arm -> {time, why, outcome} of its last loss
         self.fault_log: list[str] = []  # lines for the node to log (and drain)
         self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
+        # A path held for a lost arm: (path time, run time) of the last step computed. The loss is
+        # seen some steps later, the object having gone on meanwhile: the first step held looks for
+        # the path time nearest the object from there on (_path_time_nearest).
+        self._hold_from: tuple[float, float] | None = None
         self.input_rejections: list[tuple[str, str]] = []  # (topic, why), for the node to log and drain
         # A start mid-run (module docstring): each arm's (state, stamp, path time), and the decision.
         self.await_path_times = await_path_times
@@ -403,6 +408,7 @@ class CoordinatorCore:
                     )
                 tau = self.path.hold(t) if self.path.mode != "hold" else self.path.at(t)[0]
                 self._held_for = (arm, ok)
+                self._hold_from = (tau, t)
                 outcome = (
                     f"holding the object where it is (the path stopped at t = {tau:.3f} s), "
                     f"{', '.join(rest)} {'stays' if len(rest) == 1 else 'stay'} in the group: {note}"
@@ -608,6 +614,15 @@ class CoordinatorCore:
         running = self.path.running
         if not running:  # the path's own time (held, or resuming): x_d = X(tau)
             self._last_t = self.path.at(t)[0]
+        if self._hold_from is not None:  # the first step held: from this step's state
+            tau_from, t_from = self._hold_from
+            tau = self._path_time_nearest(tau_from, min(HOLD_SEARCH_S, t - t_from), q[:3])
+            self._hold_from = None
+            self.path.move_hold(tau)
+            self._last_t = tau
+            self.fault_log.append(
+                f"at t = {t:.3f} s: the path is held at t = {tau:.3f} s, the nearest point of it to the object"
+            )
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
         if not running:
@@ -635,6 +650,17 @@ class CoordinatorCore:
             g.update_leave_checks()
             self._leave_flags_version, self._leave_flags_t = g.version, t
         return out
+
+    def _path_time_nearest(self, tau_from: float, span: float, position: np.ndarray) -> float:
+        """The path time in [tau_from, tau_from + span] (every step; the earliest of equals)
+        whose x_d is nearest `position`. Between the last step computed and the loss being
+        seen, the arms ran on their last commands and the object went on along the path for
+        at most `span`: the path is held where the object is, not dragged back to tau_from."""
+        traj = self.law.trajectory
+        taus = tau_from + np.arange(0.0, span + 0.5 * self.clock.dt, self.clock.dt)
+        taus = taus[taus <= max(tau_from, traj.end_time)]
+        dist = [float(np.sum((traj.sample(x).position - position) ** 2)) for x in taus]
+        return float(taus[int(np.argmin(dist))])
 
     def correct_junctions(self, ns: int, step: dict) -> None:
         """`measured` mode: c += gain dt (f_I - u . f_sensed). The wrench sensed at a stamp answers the
