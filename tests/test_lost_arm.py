@@ -148,6 +148,16 @@ def test_the_rest_carry_on_when_the_path_is_at_rest_and_hold_when_they_cannot_ca
     assert core.path.mode == "hold"  # letting go changes nothing: the rest cannot carry it
 
 
+def test_an_arm_with_no_capacity_left_is_said_so_not_given_an_absurd_percentage():
+    scn, core = _core(STATIC)
+    core.on_capacity("right", np.full(6, 1e-12))  # its torques at their limits
+    _feed(core, scn, ["left", "right"], range(0, 150))
+    _feed(core, scn, ["right"], range(150, 156))
+    line = core.fault_log[0]
+    assert core.path.mode == "hold" and "right would need more than 100 times the torque capacity" in line
+    assert "as it reports almost none left (alpha 1e-12)" in line and "%" not in line.split("limit")[0]
+
+
 def test_a_lost_liveliness_drops_the_arm_at_the_next_state_and_it_rejoins_only_by_asking():
     scn, core = _core(lost_after_steps=0)  # liveliness alone
     _feed(core, scn, ["left", "right"], range(0, 10))

@@ -238,10 +238,11 @@ class CoordinatorCore:
         who, use = rest[i], float(use_of[i, j])
         what = "to hold the object" if j == 0 else f"at t = {times[ahead][j - 1]:.2f} s of the path"
         if use > self.leave_max:
-            return False, (
-                f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} "
-                f"(limit {self.leave_max:.0%})"
-            )
+            # An arm that reports almost no capacity left (its torques at their limits) gives
+            # an absurd figure: say that instead.
+            need = f"{use:.0%} of its torque capacity" if use < 100.0 else "more than 100 times the torque capacity"
+            exhausted = "" if use < 100.0 else f", as it reports almost none left (alpha {self.alphas[who].min():.2g})"
+            return False, f"without {arm}, {who} would need {need} {what} (limit {self.leave_max:.0%}){exhausted}"
         return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
     # ------------------------------------------------------------------ a start mid-run
