@@ -123,7 +123,7 @@ bridge_pid="${pids[-1]}"
 echo "[launch] $name: ${#pids[@]} processes (domain $ROS_DOMAIN_ID${namespace:+, namespace $namespace}, $timing); logs in $out/logs" >&2
 
 # Progress: the bridge logs every tenth of the run.
-tail -n +1 -f "$out/logs/sim_bridge.log" -s 0.1 --pid="$bridge_pid" 2>/dev/null \
+tail -n +1 -f "$out/logs/sim_bridge.log" --pid="$bridge_pid" 2>/dev/null \
   | grep --line-buffered -E "t = |done|ERROR|FATAL" | sed -u 's/^/[sim_bridge] /' >&2 &
 progress_pid=$!
 # Wait for the bridge to run the scenario, or for a node to exit before it does (wait -n:
@@ -161,10 +161,11 @@ while [ -z "$failure" ]; do
   echo "[launch] $failure; the end of ${log#"$COORD_ROOT"/}:" >&2
   tail -n 15 "$log" 2>/dev/null | sed 's/^/  | /' >&2 || true
 done
-# The bridge ended the run: its last lines ("done: ...") still pass through the progress
-# pipe, which ends by itself within tail's 0.1 s poll (killed at once, it lost them).
+# The bridge ended the run: say its last line from its log. The progress pipe may not
+# pass it on: tail -f --pid can end without reading what came just before the exit.
 if [ -z "$failure" ]; then
-  for _ in $(seq 1 30); do kill -0 "$progress_pid" 2>/dev/null || break; sleep 0.1; done
+  end_line="$(grep -oE "done: .*" "$out/logs/sim_bridge.log" 2>/dev/null | tail -n 1 || true)"
+  [ -n "$end_line" ] && echo "[launch] the bridge ran to its end: $end_line" >&2
 fi
 stop_all  # every node closes its recording
 failures=("${died[@]}")
