@@ -133,6 +133,20 @@ def test_a_path_held_for_a_lost_arm_stands_where_the_object_went_on_to():
     assert core._last_t == pytest.approx(0.451)  # held there
 
 
+def test_a_lost_arm_that_lets_go_before_a_step_is_held_resumes_the_path_without_moving_the_hold():
+    """The loss is decided with the states of one step and the first step held may come
+    later (a coordinator running every n-th step): the lost arm may let go in between. The
+    path then resumes from where it stood; there is no hold left to move."""
+    scn, core = _core()
+    _feed(core, scn, ["left", "right"], range(0, 150))
+    core._lose("left", "stopped (test)")  # as _check_lost does, before any step is computed
+    assert core.path.mode == "hold" and core._hold_from is not None
+    core.on_grasp_state("left", False)  # the rest can carry it: its release resumes the path
+    _feed(core, scn, ["right"], range(150, 152))
+    assert core.path.mode == "ramp" and core._hold_from is None
+    assert "the path resumes at t = 0.150 s" in core.fault_log[-1]
+
+
 def test_the_rest_carry_on_when_the_path_is_at_rest_and_hold_when_they_cannot_carry_the_load():
     scn, core = _core(STATIC)  # (past FIRST_STATES_GRACE_S: stamps count from 0.1 s on)
     _feed(core, scn, ["left", "right"], range(0, 150))
@@ -364,7 +378,7 @@ def test_three_arms_lose_the_ur5e_mid_lift_hold_until_it_lets_go_then_carry_on(t
     dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     print(f"\nafter the kill: max deviation {after[:, 1].max() * 1e3:.2f} mm, at the end {after[-1, 1] * 1e3:.2f} mm")
-    assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 7.4 mm (during the hold), 0.01 mm at the end
+    assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 7.3 mm (during the hold), 0.01 mm at the end
     assert after[-1, 1] < 0.001
     assert dev[dev[:, 0] < done["kill"] * 1e-3][:, 1].max() < 0.001
 
@@ -385,7 +399,7 @@ def test_the_transport_losing_one_arm_holds_the_box_where_it_is(tmp_path):
     dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     print(f"\nafter the kill: max deviation {after[:, 1].max() * 1e3:.2f} mm, at the end {after[-1, 1] * 1e3:.2f} mm")
-    assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 8.1 mm, 5.0 mm at the end
+    assert after[:, 1].max() < 0.030, after[:, 1].max()  # held: measured 8.2 mm, 3.8 mm at the end
     assert seen["sim_bridge"].driver.summary()["right"]["watchdog_trips"] == 0  # commanded all along
 
 
@@ -434,7 +448,7 @@ def test_three_arms_losing_an_iiwa_the_rest_cannot_carry_hold_the_box(tmp_path):
     dev = _deviation_from_the_path(tmp_path)
     after = dev[dev[:, 0] >= done["kill"] * 1e-3]
     print(f"\nafter the kill: max deviation {after[:, 1].max() * 1e3:.2f} mm, at the end {after[-1, 1] * 1e3:.2f} mm")
-    assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 8.9 mm, 3.1 mm at the end
+    assert after[:, 1].max() < 0.015, after[:, 1].max()  # measured 8.9 mm, 1.9 mm at the end
 
 
 @pytest.mark.slow

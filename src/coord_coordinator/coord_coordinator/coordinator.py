@@ -238,11 +238,14 @@ class CoordinatorCore:
         who, use = rest[i], float(use_of[i, j])
         what = "to hold the object" if j == 0 else f"at t = {times[ahead][j - 1]:.2f} s of the path"
         if use > self.leave_max:
-            # An arm that reports almost no capacity left (its torques at their limits) gives
-            # an absurd figure: say that instead.
-            need = f"{use:.0%} of its torque capacity" if use < 100.0 else "more than 100 times the torque capacity"
-            exhausted = "" if use < 100.0 else f", as it reports almost none left (alpha {self.alphas[who].min():.2g})"
-            return False, f"without {arm}, {who} would need {need} {what} (limit {self.leave_max:.0%}){exhausted}"
+            if use >= 100.0:  # its torques at their limits: alpha ~ 0 gives an absurd percentage
+                return False, (
+                    f"without {arm}, {who} would need more than 100 times the torque capacity {what} "
+                    f"(limit {self.leave_max:.0%}), as it reports almost none left (alpha {self.alphas[who].min():.2g})"
+                )
+            return False, (
+                f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} (limit {self.leave_max:.0%})"
+            )
         return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
     # ------------------------------------------------------------------ a start mid-run
@@ -547,6 +550,7 @@ class CoordinatorCore:
         else:
             return
         self._held_for = None
+        self._hold_from = None  # (resumed before a step was held: nothing to move)
         self.path.resume(t, RESUME_RAMP_S)
         self.group.hold("")
         self.fault_log.append(
@@ -656,7 +660,9 @@ class CoordinatorCore:
         """The path time in [tau_from, tau_from + span] (every step; the earliest of equals)
         whose x_d is nearest `position`. Between the last step computed and the loss being
         seen, the arms ran on their last commands and the object went on along the path for
-        at most `span`: the path is held where the object is, not dragged back to tau_from."""
+        at most `span`: the path is held where the object is, not dragged back to tau_from.
+        By the root's position alone: where only its orientation or the parts' joints move,
+        every point is as near, and tau_from is kept."""
         traj = self.law.trajectory
         taus = tau_from + np.arange(0.0, span + 0.5 * self.clock.dt, self.clock.dt)
         taus = taus[taus <= max(tau_from, traj.end_time)]
