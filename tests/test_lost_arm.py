@@ -8,6 +8,7 @@ liveliness of its contact_state, and exits when the driver stops."""
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 
 import numpy as np
 import pytest
@@ -223,6 +224,48 @@ def test_a_lost_arm_outside_the_group_changes_no_members_and_a_leave_request_is_
     assert core.group.status[out_arm] == LOST and core.path.running
     assert "it was not in the group" in core.fault_log[-1]
     assert core.request_cooperative(out_arm, False) == (True, f"{out_arm}: already out of the group (lost)")
+
+
+def test_a_stalled_member_does_not_hold_the_steps_up_and_the_path_comes_to_rest_until_it_is_in_step():
+    scn = load_scenario(scenario_path("two_arm_transport"), [])
+    core = CoordinatorCore(scn, lost_after_steps=250, stall_after_steps=3)
+    for a in scn.arm_names:
+        core.on_capacity(a, np.full(6, 200.0))
+    _feed(core, scn, ["left", "right"], range(0, 100))
+    assert core.path.running and not core.stalled
+    assert _feed(core, scn, ["right"], range(100, 103)) is None  # a lag of 3 steps: waited for
+    out = _feed(core, scn, ["right"], [103])  # 4: left stalls, the step is formed without it
+    assert out is not None and core.stalled == {"left": 4 * DT} and core.last_stamp == 103 * DT
+    assert core.members == ["left", "right"] and out.f_s.shape == (12,)  # still a member: its share stays
+    assert core.path.mode == "stop" and "left stalled at t = 0.099 s" in core.fault_log[-1]
+    assert "the path comes to rest over 0.1 s" in core.fault_log[-1]
+    _feed(core, scn, ["right"], range(104, 260))
+    assert core.path.mode == "hold" and core.path_time == pytest.approx(0.099 + 0.05, abs=1e-9)
+    assert core.group.status["left"] == COOPERATIVE  # stalled 157 steps, not lost (250)
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arm_names}
+    for k in range(260, 264):  # in step again (its first stamps after the gap held by the stamp check)
+        with pytest.raises(ValueError, match="past the last accepted") if k < 262 else nullcontext():
+            core.on_contact("left", k * DT, X["left"], np.zeros(6))
+        core.on_contact("right", k * DT, X["right"], np.zeros(6))
+    assert not core.stalled and core.path.mode == "ramp" and "no member stalls" in core.fault_log[-1]
+    assert core.stalls == [{"arm": "left", "time": 0.099, "steps": 4, "to": 0.261}]
+
+
+def test_a_stalled_members_state_is_predicted_and_a_rigid_objects_state_taken_from_the_others():
+    from coord_coordinator.estimation import ContactEstimator
+
+    scn = load_scenario(scenario_path("two_arm_transport"), [])
+    law = coordinator_from_scenario(scn)
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arm_names}
+    moved = {**X, "left": X["left"].copy()}
+    moved["left"].translation = moved["left"].translation + np.array([0.0, 0.05, 0.0])  # a stale guess
+    est = ContactEstimator()
+    both = est.estimate({a: (X[a], np.zeros(6)) for a in X}, ["left", "right"], law.model)
+    guess = {a: (moved[a], np.zeros(6)) for a in X}
+    q_right, _ = est.estimate(guess, ["left", "right"], law.model, predicted={"left"})
+    q_mixed, _ = est.estimate(guess, ["left", "right"], law.model)
+    np.testing.assert_allclose(q_right, both[0], atol=1e-12)  # the prediction does not move it
+    assert abs(q_mixed[1] - both[0][1]) == pytest.approx(0.025, abs=1e-9)  # averaged in, it would
 
 
 def test_lost_after_steps_is_checked():

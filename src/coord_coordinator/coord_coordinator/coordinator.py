@@ -7,6 +7,14 @@ tolerance, as drivers are never in step); for each step that is due (every
 F_s,i with the group's law, weights and load split (distributors.py). Each arm's
 command carries that arm's own stamp of the step.
 
+A stalled member (realtime: its newest stamp lagging another member's by more than
+`stall_after_steps`, a few steps: late, not yet lost) no longer holds the steps up:
+they are formed without it, its contact state predicted from its last one (a rigid
+object's state from the other members' alone), and the path is brought to rest
+over STALL_STOP_S, so that the others hold the object where it is and the one
+that stalled, on its last command, is not dragged. Its states in step again, the
+path resumes (over STALL_RESUME_S); lost, as below.
+
 A lost arm (its module gone: its contact_state's liveliness lost, or its newest
 stamp lagging the other members' by more than `lost_after_steps`) is dropped from
 the group at once and no longer waited for. If the rest can carry the load (the
@@ -52,6 +60,8 @@ LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of th
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
 UNHEARD_AFTER_S = 1.0  # a member not heard of at all is lost after this much of the others' time
 FIRST_STATES_GRACE_S = 0.1  # after a member's first state, this much of the others' time before its stamps count
+STALL_STOP_S = 0.1  # a member stalled: the path's rate falls to 0 over this (PathClock.stop)
+STALL_RESUME_S = 0.25  # ... and, no member stalling, rises to 1 again over this
 RESUME_RAMP_S = 1.0  # a held path resumes from rest, its rate rising to 1 over this (PathClock.resume)
 JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
@@ -63,6 +73,7 @@ class CoordinatorCore:
         state_source: str = "contact_odom",
         lost_after_steps: int = 0,
         await_path_times: bool = False,
+        stall_after_steps: int = 0,
     ):
         self.scenario = scenario
         self.all_arms = scenario.arm_names
@@ -114,6 +125,13 @@ class CoordinatorCore:
             raise ValueError("lost_after_steps must be >= 0 (0: off)")
         self.lost_after_steps = lost_after_steps
         self._lost_after_ns = int(lost_after_steps * self.clock.dt_ns)
+        if stall_after_steps < 0:
+            raise ValueError("stall_after_steps must be >= 0 (0: off)")
+        self.stall_after_steps = stall_after_steps
+        self._stall_after_ns = int(stall_after_steps * self.clock.dt_ns)
+        self.stalled: dict[str, int] = {}  # member -> its lag (ns) when last checked, while it lags
+        self.stalls: list[dict] = []  # per stall: {arm, time, steps, to}: the run's times it began and ended
+        self._stall_stopped = False  # the path was brought to rest for a stall (and is not held for a loss)
         self.alive: dict[str, bool | None] = {a: None for a in self.all_arms}
         self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
         self._advanced_at: dict[str, int] = {}  # arm -> the others' newest stamp at its last state
@@ -136,7 +154,8 @@ class CoordinatorCore:
         # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
         # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
         self.measured = [
-            (i, s) for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
+            (i, s)
+            for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
             if s.mode == "measured"
         ]
         self.junction_sources = [JUNCTION_SOURCE + s.junction for _, s in self.measured]
@@ -361,13 +380,8 @@ class CoordinatorCore:
                 # heard of at all, after UNHEARD_AFTER_S.
                 unheard = a not in newest
                 bound = max(self._lost_after_ns, int(UNHEARD_AFTER_S * 1e9)) if unheard else self._lost_after_ns
-                if not unheard:
-                    if self.last_stamp is None:
-                        continue
-                    others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
-                    moved_on = others - self._advanced_at.get(a, newest[a])
-                    if moved_on <= bound or others - self._first_heard.get(a, newest[a]) <= FIRST_STATES_GRACE_S * 1e9:
-                        continue
+                if not unheard and not self._silent_while_others_moved(a, members, bound):
+                    continue
                 if lag > bound and a not in gone and unheard:
                     gone[a] = f"no contact state from it in {lag * 1e-9:.3f} s of the other members' (UNHEARD_AFTER_S)"
                 elif lag > bound and a not in gone:
@@ -377,6 +391,62 @@ class CoordinatorCore:
                     )
         for a, why in gone.items():
             self._lose(a, why)
+
+    def _silent_while_others_moved(self, a: str, members: list[str], bound: int) -> bool:
+        """Has member `a` (heard of) sent nothing while the others moved on by more than
+        `bound` (ns), a step having been formed, and past FIRST_STATES_GRACE_S of its first state?"""
+        if self.last_stamp is None:
+            return False
+        newest = self.sync.newest
+        others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
+        moved_on = others - self._advanced_at.get(a, newest[a])
+        return moved_on > bound and others - self._first_heard.get(a, newest[a]) > FIRST_STATES_GRACE_S * 1e9
+
+    def _update_stalls(self) -> None:
+        """Which members lag the others by more than `stall_after_steps` (heard of, past their
+        first states' grace); the path stops at the first, and resumes once none lags."""
+        members = self.group.members
+        lags = self.sync.lag_ns(members) if len(members) >= 2 and self.last_stamp is not None else {}
+        newest, dt_ns = self.sync.newest, self.clock.dt_ns
+        grace = FIRST_STATES_GRACE_S * 1e9
+        now = {}
+        for a, lag in lags.items():
+            if a not in newest or lag <= self._stall_after_ns:
+                continue
+            others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
+            if others - self._first_heard.get(a, newest[a]) > grace:
+                now[a] = lag
+        t = self._last_run_t
+        for a in set(self.stalled) - set(now):
+            self.stalls[-1 - [s["arm"] for s in reversed(self.stalls)].index(a)]["to"] = t
+        for a, lag in now.items():
+            if a not in self.stalled:
+                self.stalls.append({"arm": a, "time": t, "steps": round(lag / dt_ns), "to": None})
+                self.fault_log.append(
+                    f"{a} stalled at t = {t:.3f} s: its newest contact state lags the other members' by "
+                    f"{lag / dt_ns:.0f} steps (stall_after_steps {self.stall_after_steps}); steps go on with its "
+                    f"state predicted"
+                    + (
+                        ""
+                        if self._held_for is not None or self.path.mode in ("hold", "stop")
+                        else f", the path comes to rest over {STALL_STOP_S:g} s"
+                    )
+                )
+        was = bool(self.stalled)
+        self.stalled = now
+        if now and not was and self._held_for is None and self.path.mode not in ("hold", "stop"):
+            self.path.stop(t, STALL_STOP_S)
+            self._stall_stopped = True
+            self.group.hold(f"holding: {', '.join(sorted(now))} stalled, the path comes to rest at t = {t:.3f} s")
+        elif not now and was and self._stall_stopped:
+            self._stall_stopped = False
+            if self._held_for is None:  # (held for a lost arm: its return resumes the path)
+                self.path.resume(t, STALL_RESUME_S)
+                self.group.hold("")
+                self.fault_log.append(
+                    f"the path resumes at t = {t:.3f} s from t = {self.path.at(t)[0]:.3f} s of the path "
+                    f"(at full rate {STALL_RESUME_S:g} s later): no member stalls"
+                )
 
     def _lose(self, arm: str, why: str) -> None:
         """Drop `arm` from the group now; carry on without it if the rest can, else hold."""
@@ -528,6 +598,8 @@ class CoordinatorCore:
         self._first_heard.setdefault(arm, self._advanced_at[arm])
         if self._gone or self._lost_after_ns:
             self._check_lost()
+        if self._stall_after_ns:
+            self._update_stalls()
         return self._maybe_compute()
 
     def _path_moves_ahead(self) -> bool:
@@ -560,7 +632,7 @@ class CoordinatorCore:
 
     # ------------------------------------------------------------------ a step
     def _sources(self) -> list[str]:
-        needed = self.group.needed()
+        needed = [a for a in self.group.needed() if a not in self.stalled]
         return needed + list(self.estimator.sources) + self.junction_sources if needed else []
 
     def _maybe_compute(self) -> CoordinatorOutput | None:
@@ -576,6 +648,11 @@ class CoordinatorCore:
     def _compute(self, step: dict) -> CoordinatorOutput | None:
         ref = next(a for a in self.all_arms if a in step)  # the time base: this arm's stamps
         ns = step[ref][0]
+        for a in self.stalled:  # not in the step: its last state carried on to the step's stamp
+            predicted = self.contact_bounds[a].predicted(ns)
+            if predicted is None:  # (none of its states was plausible: nothing to carry on)
+                return None
+            step[a] = (ns, predicted)
         k = self.clock.steps_between(self.sync.origin[ref], ns)
         self.last_stamp = ns
         self.step_stamps = {a: v[0] for a, v in step.items() if a in self.all_arms}
@@ -588,7 +665,7 @@ class CoordinatorCore:
         if not members or self.law is None:  # no group, or one that does not hold every part
             return None
         contacts = {a: v[1] for a, v in step.items()}
-        q, v = self.estimator.estimate(contacts, members, self.law.model)
+        q, v = self.estimator.estimate(contacts, members, self.law.model, predicted=set(self.stalled))
         self._last_state = (q, v)
         self.last_estimate = (ns, q, v)
         lam, scales = self.group.ramped(ns)

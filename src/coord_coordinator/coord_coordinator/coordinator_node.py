@@ -4,7 +4,8 @@ Subscribes each arm's <arm>/contact_state (and object/odom when state_source =
 object_odom); publishes <arm>/command (psi_i and F_s,i in one message) with that
 arm's own stamp of the state they were computed from, the group, and decimated
 diagnostics. An arm whose contact_state loses liveliness, or whose stamps stop
-(`lost_after_steps`), is lost (docs/modes.md); when the driver's /clock and every
+(`lost_after_steps`), is lost; one that lags a few steps in realtime stalls
+(`stall_after_steps`: the path comes to rest without waiting for it; docs/modes.md); when the driver's /clock and every
 contact state stop for `driver_lost_s`, the node exits. Started mid-run (a restart), it
 takes the path over where the arms hold it (their latched <arm>/path_time; docs/modes.md
 "A coordinator restarted"). Parameters: docs/interfaces.md.
@@ -77,6 +78,7 @@ from coord_ros.ros_io import (
 )
 
 LOST_AFTER_STEPS = {"lockstep": 5, "realtime": 250}  # lost_after_steps = -1, by timing
+STALL_AFTER_S = 0.02  # stall_after_steps = -1 in realtime: the steps in this (the arm modules' stale_after_s is 0.05)
 
 PARAMETERS = NodeParameters(
     node="coordinator",
@@ -115,6 +117,16 @@ PARAMETERS = NodeParameters(
             lambda v, _: None if v >= -1 else "must be >= -1",
         ),
         Param(
+            "stall_after_steps",
+            "integer",
+            -1,
+            "a member whose newest contact state lags another member's by more than this many steps stalls: the "
+            "steps go on with its state predicted and the path comes to rest until it is in step again "
+            "(docs/modes.md); -1: the steps in 20 ms in realtime, 0 (off) in lockstep (the bridge waits for every "
+            "arm); 0: off",
+            lambda v, _: None if v >= -1 else "must be >= -1",
+        ),
+        Param(
             "resume_from_arms",
             "bool",
             True,
@@ -139,7 +151,12 @@ class CoordinatorNode(Node):
         lost_after = p.lost_after_steps
         if lost_after < 0:
             lost_after = LOST_AFTER_STEPS[p.timing]
-        self.core = CoordinatorCore(scn, source, lost_after, await_path_times=p.resume_from_arms)
+        stall_after = p.stall_after_steps
+        if stall_after < 0:
+            stall_after = max(2, round(STALL_AFTER_S / scn.dt)) if p.timing == "realtime" else 0
+        self.core = CoordinatorCore(
+            scn, source, lost_after, await_path_times=p.resume_from_arms, stall_after_steps=stall_after
+        )
         self.rec = NodeRecording(self, p.record_dir)
         self._rec_group = self.rec.channel("coordinator/group", DiagnosticArray, STATE_QOS)
         self.names = self.core.all_arms
@@ -258,6 +275,7 @@ class CoordinatorNode(Node):
             return True
         self.rejections.reject(name, speakers.why_not(), consequence)
         return False
+
     def _on_junction(self, junction: str, msg: WrenchStamped) -> None:
         try:
             if msg.header.frame_id != junction:
@@ -345,6 +363,7 @@ class CoordinatorNode(Node):
                 + ", ".join(f"{a} {k}" for a, k in sorted(dropped.items()))
                 + " so far"
             )
+
     def _on_capacity(self, arm: str, msg: WrenchStamped) -> None:
         if not self._spoken_by_owner(topic(arm, "capacity")):
             return

@@ -33,11 +33,17 @@ class ContactEstimator:
     def __init__(self):
         self._last_q: np.ndarray | None = None  # a joint's turn is taken nearest its last estimate
 
-    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel):
-        """(q, v) of the object model from the members' contact states of one step."""
+    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel, predicted: set[str] = frozenset()):
+        """(q, v) of the object model from the members' contact states of one step. A rigid
+        object's from the measured ones alone when some are `predicted` (a stalled member's);
+        a part's joint needs both its grasps, so with joints the predictions are used."""
         poses, twists = [contacts[a][0] for a in members], [contacts[a][1] for a in members]
         if model.nj == 0:
-            return estimate_root_state(poses, twists, model.grasp_placements())
+            keep = [i for i, a in enumerate(members) if a not in predicted] or list(range(len(members)))
+            placements = model.grasp_placements()
+            return estimate_root_state(
+                [poses[i] for i in keep], [twists[i] for i in keep], [placements[i] for i in keep]
+            )
         q, v = estimate_parts_state(model, poses, twists, self._last_q)
         self._last_q = q
         return q, v
@@ -47,7 +53,7 @@ class ExternalOdometry:
     source = "object_odom"
     sources = (OBJECT_SOURCE,)
 
-    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel):
+    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel, predicted: set[str] = frozenset()):
         if model.nj:
             raise ValueError("object_odom gives the root alone: an object with joints needs state_source contact_odom")
         X, tw = contacts[OBJECT_SOURCE]

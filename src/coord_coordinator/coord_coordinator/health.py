@@ -88,6 +88,10 @@ def coordinator_health(core: CoordinatorCore, rejected: Mapping[str, int], comma
     lost = [a for a, st in status.items() if st["status"] == LOST]
     h.add("lost", " ".join(lost))
     h.add("path", core.path.mode)
+    h.add("stalled", " ".join(sorted(core.stalled)))
+    h.add("stalls", len(core.stalls))
+    if core.stalled:
+        h.warn(f"{', '.join(sorted(core.stalled))} stalled: steps formed with a predicted state, the path at rest")
     h.add("path_time_s", core.path_time)
     h.add("start", core.start_blocked() or "started")
     if core.resumed is not None:  # started mid-run, where the arms held the grasp
