@@ -219,8 +219,9 @@ def evaluate_run(
         report["path_delay_s"] = round(ev.path_delay_s, 6)
     if lost:  # an arm lost mid-run (docs/modes.md): which, when, what was done
         report["lost_arms"] = lost
-        report["path_holds"] = holds
         report.setdefault("group_history", ev.group_history())
+    if lost or holds:  # the path held for a lost arm, or brought to rest while a member stalled
+        report["path_holds"] = holds
     write_outputs(out_dir, ev.log, report, scenario)
     return report
 
