@@ -67,6 +67,10 @@ from coord_sim_bridge.health import bridge_health
 from coord_sim_bridge.scene import SceneRecording
 from coord_sim_bridge.sim import PyBulletCell
 
+# Realtime: a command this old stops the arm, before the coordinator (stall_after_steps, 20 ms)
+# has brought the path to rest, so the arm stopped is not dragged on (docs/hardware.md).
+WATCHDOG_REALTIME_S = 0.025
+
 PARAMETERS = NodeParameters(
     node="sim_bridge",
     package="coord_sim_bridge",
@@ -98,9 +102,10 @@ PARAMETERS = NodeParameters(
         Param(
             "watchdog_steps",
             "integer",
-            100,
-            "an arm whose newest command answers a state older than this many steps is held (brake-like)",
-            lambda v, scn: None if v >= 1 else "must be >= 1",
+            -1,
+            "an arm whose newest command answers a state older than this many steps is held (brake-like); "
+            "-1: the steps in 25 ms in realtime (a driver's receive timeout), 100 in lockstep",
+            lambda v, scn: None if v >= 1 or v == -1 else "must be >= 1, or -1",
         ),
         Param("publish_truth", "bool", True, "publish the evaluation-only topics, every `truth_period_s`"),
         Param(
@@ -155,6 +160,8 @@ class SimBridgeNode(Node):
         self.wait_limit = p.lockstep_wait_limit_s
         self.long_waits = 0  # lockstep steps whose commands took longer than command_timeout_s
         watchdog = p.watchdog_steps
+        if watchdog < 0:
+            watchdog = max(2, round(WATCHDOG_REALTIME_S / scn.dt)) if self.timing == "realtime" else 100
         self.publish_truth = p.publish_truth
         self._truth_every = max(1, int(round(p.truth_period_s / scn.dt)))
         self.wait_for = p.wait_for_subscribers
