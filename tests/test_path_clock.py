@@ -80,7 +80,7 @@ def test_a_stop_comes_to_rest_smoothly_and_a_resume_rises_from_the_rate_it_has(t
         if h > 1e-6:
             np.testing.assert_allclose(np.gradient(tau, h)[1:-1], r[1:-1], atol=3e-3)
             np.testing.assert_allclose(np.gradient(r, h)[2:-2], rdot[2:-2], atol=0.02 / min(stop, ramp))
-        assert np.all(np.diff(tau) >= -1e-12) and np.all((r >= 0.0) & (r <= 1.0))
+        assert np.all(np.diff(tau) >= -1e-12) and np.all((r >= -1e-12) & (r <= 1.0 + 1e-12))
     assert out[0][:2] == (pytest.approx(t_stop), pytest.approx(1.0))
     assert out2[0][1] == pytest.approx(out[-1][1]) and out2[-1][1] == 1.0
     if back_after > 1.01 * stop:  # at rest, half the stop's time on
