@@ -239,8 +239,13 @@ def test_a_stalled_member_does_not_hold_the_steps_up_and_the_path_comes_to_rest_
     assert core.members == ["left", "right"] and out.f_s.shape == (12,)  # still a member: its share stays
     assert core.path.mode == "stop" and "left stalled at t = 0.099 s" in core.fault_log[-1]
     assert "the path comes to rest over 0.1 s" in core.fault_log[-1]
-    _feed(core, scn, ["right"], range(104, 260))
+    share = out.f_s[[2, 8]]  # each arm's share of the weight (world z)
+    assert share[0] == pytest.approx(share[1], rel=1e-6) and share[0] > 10.0
+    _feed(core, scn, ["right"], range(104, 107))  # 7 steps (twice the bound): braked by now, its share goes
+    assert "left stalled 7 steps at t = 0.105 s: its share goes to the others" in core.fault_log[-1]
+    out = _feed(core, scn, ["right"], range(107, 260))
     assert core.path.mode == "hold" and core.path_time == pytest.approx(0.099 + 0.05, abs=1e-9)
+    assert abs(out.f_s[2]) < 1e-3 and out.f_s[8] == pytest.approx(2 * share[1], rel=0.02)
     assert core.group.status["left"] == COOPERATIVE  # stalled 157 steps, not lost (250)
     X = {a: initial_grasp_pose(scn, a) for a in scn.arm_names}
     for k in range(260, 264):  # in step again (its first stamps after the gap held by the stamp check)
@@ -248,7 +253,9 @@ def test_a_stalled_member_does_not_hold_the_steps_up_and_the_path_comes_to_rest_
             core.on_contact("left", k * DT, X["left"], np.zeros(6))
         core.on_contact("right", k * DT, X["right"], np.zeros(6))
     assert not core.stalled and core.path.mode == "ramp" and "no member stalls" in core.fault_log[-1]
-    assert core.stalls == [{"arm": "left", "time": 0.099, "steps": 4, "to": 0.261}]
+    assert core.stalls == [{"arm": "left", "time": 0.099, "steps": 4, "to": 0.261, "shed": True}]
+    out = _feed(core, scn, ["left", "right"], range(264, 520))  # its share back over 0.25 s
+    assert out.f_s[2] == pytest.approx(out.f_s[8], rel=1e-6) and not core._stall_shares
 
 
 def test_a_stalled_members_state_is_predicted_and_a_rigid_objects_state_taken_from_the_others():

@@ -12,8 +12,10 @@ A stalled member (realtime: its newest stamp lagging another member's by more th
 they are formed without it, its contact state predicted from its last one (a rigid
 object's state from the other members' alone), and the path is brought to rest
 over STALL_STOP_S, so that the others hold the object where it is and the one
-that stalled, on its last command, is not dragged. Its states in step again, the
-path resumes (over STALL_RESUME_S); lost, as below.
+that stalled, on its last command, is not dragged. If the others pass the leave
+check's capacity test without it, its share of the load (and its squeezes) ramps to
+them over the same time, as in a leave: its driver's brake does not carry it. Its
+states in step again, the path and its share resume (over STALL_RESUME_S); lost, as below.
 
 A lost arm (its module gone: its contact_state's liveliness lost, or its newest
 stamp lagging the other members' by more than `lost_after_steps`) is dropped from
@@ -42,6 +44,7 @@ from coord_common.modes import COOPERATIVE, LOST, PATH_COMMANDED, PATH_HELD, PAT
 from coord_common.object_model import ObjectModel
 from coord_common.path_clock import PathClock
 from coord_common.stamps import StepClock, seconds
+from coord_common.trajectory import min_jerk
 from coord_coordinator.coordinator_law import (
     CoordinatorLaw,
     CoordinatorOutput,
@@ -51,7 +54,7 @@ from coord_coordinator.coordinator_law import (
 )
 from coord_coordinator.distributors import make_split
 from coord_coordinator.estimation import OBJECT_SOURCE, ExternalOdometry, make_estimator
-from coord_coordinator.group import GroupMembership
+from coord_coordinator.group import MIN_SHARE_SCALE, GroupMembership
 from coord_coordinator.sync import StepSync
 
 CAPACITY_DELAY_STEPS = 2  # a capacity stamped s is used from the step stamped s + 2 dt (on_capacity)
@@ -62,6 +65,7 @@ UNHEARD_AFTER_S = 1.0  # a member not heard of at all is lost after this much of
 FIRST_STATES_GRACE_S = 0.1  # after a member's first state, this much of the others' time before its stamps count
 STALL_STOP_S = 0.1  # a member stalled: the path's rate falls to 0 over this (PathClock.stop)
 STALL_RESUME_S = 0.25  # ... and, no member stalling, rises to 1 again over this
+STALL_SHED_FACTOR = 2  # lagging this many times stall_after_steps, a stalled member's share goes to the others
 RESUME_RAMP_S = 1.0  # a held path resumes from rest, its rate rising to 1 over this (PathClock.resume)
 JUNCTION_SOURCE = "/junction/"  # + the junction's name: a sensed junction wrench among a step's sources
 
@@ -132,6 +136,7 @@ class CoordinatorCore:
         self.stalled: dict[str, int] = {}  # member -> its lag (ns) when last checked, while it lags
         self.stalls: list[dict] = []  # per stall: {arm, time, steps, to}: the run's times it began and ended
         self._stall_stopped = False  # the path was brought to rest for a stall (and is not held for a loss)
+        self._stall_shares: dict[str, tuple[float, float, float, float]] = {}  # arm -> (t0, from, to, ramp_s)
         self.alive: dict[str, bool | None] = {a: None for a in self.all_arms}
         self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
         self._advanced_at: dict[str, int] = {}  # arm -> the others' newest stamp at its last state
@@ -418,7 +423,9 @@ class CoordinatorCore:
                 now[a] = lag
         t = self._last_run_t
         for a in set(self.stalled) - set(now):
-            self.stalls[-1 - [s["arm"] for s in reversed(self.stalls)].index(a)]["to"] = t
+            next(r for r in reversed(self.stalls) if r["arm"] == a)["to"] = t
+            if a in self._stall_shares:  # its share back, over the path's resume
+                self._stall_shares[a] = (t, self._stall_share(a, t), 1.0, STALL_RESUME_S)
         for a, lag in now.items():
             if a not in self.stalled:
                 self.stalls.append({"arm": a, "time": t, "steps": round(lag / dt_ns), "to": None})
@@ -431,6 +438,19 @@ class CoordinatorCore:
                         if self._held_for is not None or self.path.mode in ("hold", "stop")
                         else f", the path comes to rest over {STALL_STOP_S:g} s"
                     )
+                )
+            shedding = [m for m in self._stall_shares if m != a]  # shed, or its share not yet back
+            record = next(r for r in reversed(self.stalls) if r["arm"] == a)
+            if lag > STALL_SHED_FACTOR * self._stall_after_ns and not shedding and "shed" not in record:
+                # Stalled this long, its driver has braked it (a brake carries no share): one
+                # member at a time, so that a graph lagging here and there does not toss the load.
+                ok, note = self._capacity_check(a, [m for m in members if m not in now])
+                record["shed"] = ok
+                if ok:
+                    self._stall_shares[a] = (t, self._stall_share(a, t), MIN_SHARE_SCALE, STALL_STOP_S)
+                what = f"its share goes to the others over {STALL_STOP_S:g} s ({note})" if ok else ""
+                self.fault_log.append(
+                    f"{a} stalled {lag / dt_ns:.0f} steps at t = {t:.3f} s: {what or f'it keeps its share: {note}'}"
                 )
         was = bool(self.stalled)
         self.stalled = now
@@ -447,6 +467,25 @@ class CoordinatorCore:
                     f"the path resumes at t = {t:.3f} s from t = {self.path.at(t)[0]:.3f} s of the path "
                     f"(at full rate {STALL_RESUME_S:g} s later): no member stalls"
                 )
+
+    def _stall_share(self, arm: str, t: float) -> float:
+        """The scale of a stalled (or recovering) member's share of the load at run time t."""
+        if arm not in self._stall_shares:
+            return 1.0
+        t0, s0, s1, T = self._stall_shares[arm]
+        return s0 + (s1 - s0) * min_jerk((t - t0) / T)[0]
+
+    def _stall_scales(self, members: list[str], t: float) -> np.ndarray | None:
+        """Per member, the scale of its share while it stalls (None: all 1)."""
+        for a in [a for a in self._stall_shares if a not in members]:
+            del self._stall_shares[a]  # (lost, or out: the group's ramps are its)
+        if not self._stall_shares:
+            return None
+        scales = np.array([self._stall_share(a, t) for a in members])
+        for a, (t0, _, s1, T) in list(self._stall_shares.items()):
+            if s1 == 1.0 and t >= t0 + T:
+                del self._stall_shares[a]
+        return None if np.all(scales == 1.0) else np.maximum(scales, MIN_SHARE_SCALE)
 
     def _lose(self, arm: str, why: str) -> None:
         """Drop `arm` from the group now; carry on without it if the rest can, else hold."""
@@ -669,6 +708,9 @@ class CoordinatorCore:
         self._last_state = (q, v)
         self.last_estimate = (ns, q, v)
         lam, scales = self.group.ramped(ns)
+        stall = self._stall_scales(members, seconds(ns - self.sync.origin[ref])) if self._stall_shares else None
+        if stall is not None:  # a stalled member's share goes to the others, as in a leave
+            scales = stall if scales is None else np.minimum(scales, stall)
         P = self._base_P_of[tuple(members)]
         if scales is not None:  # each arm's block of P over its s (P stays symmetric)
             s6 = np.repeat(scales, 6)
