@@ -457,12 +457,14 @@ class CoordinatorCore:
         if now and not was and self._held_for is None and self.path.mode not in ("hold", "stop"):
             self.path.stop(t, STALL_STOP_S)
             self._stall_stopped = True
-            self.group.hold(f"holding: {', '.join(sorted(now))} stalled, the path comes to rest at t = {t:.3f} s")
+            self.group.hold(
+                f"holding: {', '.join(sorted(now))} stalled, the path comes to rest at t = {t:.3f} s", self.last_stamp
+            )
         elif not now and was and self._stall_stopped:
             self._stall_stopped = False
             if self._held_for is None:  # (held for a lost arm: its return resumes the path)
                 self.path.resume(t, STALL_RESUME_S)
-                self.group.hold("")
+                self.group.hold("", self.last_stamp)
                 self.fault_log.append(
                     f"the path resumes at t = {t:.3f} s from t = {self.path.at(t)[0]:.3f} s of the path "
                     f"(at full rate {STALL_RESUME_S:g} s later): no member stalls"

@@ -159,9 +159,12 @@ class GroupMembership:
         self.members = [a for a in self.all_arms if self.status[a] in IN_GROUP]
         return True
 
-    def hold(self, note: str) -> None:
-        """The path is held (the remaining members cannot carry on): said in their notes."""
+    def hold(self, note: str, ns: int | None = None) -> None:
+        """The path is held (the remaining members cannot carry on, or one stalls): said in
+        their notes, from stamp ns when given."""
         self.hold_note = note
+        if ns is not None:
+            self.stamp = ns
         self.version += 1
 
     def share_scale(self, a: str, t_ns: int) -> float:
