@@ -36,12 +36,15 @@ def processes_of(out) -> list[str]:
     return [line for line in ps.stdout.splitlines() if "pgrep" not in line]
 
 
-def launch_and_kill(scenario: str, arm: str, progress: str, out, overrides=(), timeout=240) -> KilledRun:
+def launch_and_kill(
+    scenario: str, arm: str, progress: str, out, overrides=(), timeout=240, stop_s: float = 0.0, timing="lockstep"
+) -> KilledRun:
     """Run `scenario` through launch_graph.sh and SIGKILL `arm`'s module process as soon as
-    the bridge has logged its progress line `progress` (e.g. "t = 1.50 s")."""
+    the bridge has logged its progress line `progress` (e.g. "t = 1.50 s"); with `stop_s`,
+    SIGSTOP it for that long instead, then SIGCONT."""
     sets = [x for o in overrides for x in ("--set", o)]
     proc = subprocess.Popen(
-        ["bash", LAUNCH, scenario_path(scenario), "--out", str(out), *sets],
+        ["bash", LAUNCH, scenario_path(scenario), "--out", str(out), "--timing", timing, *sets],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -56,8 +59,12 @@ def launch_and_kill(scenario: str, arm: str, progress: str, out, overrides=(), t
         # This run's arm module alone: its params file is in this test's folder.
         mod = [p for p in processes_of(out / "params.yaml") if f"__node:=arm_module_{arm}" in p]
         assert len(mod) == 1, mod
-        os.kill(int(mod[0].split()[0]), signal.SIGKILL)
+        pid = int(mod[0].split()[0])
+        os.kill(pid, signal.SIGSTOP if stop_s else signal.SIGKILL)
         t0 = time.monotonic()
+        if stop_s:
+            time.sleep(stop_s)
+            os.kill(pid, signal.SIGCONT)
         stdout, stderr = proc.communicate(timeout=timeout)
         return KilledRun(proc.returncode, stdout, stderr, time.monotonic() - t0)
     finally:
@@ -156,4 +163,32 @@ def test_an_arm_module_killed_mid_lift_the_other_two_hold_the_box_and_the_run_go
     assert after[:, 1].max() < 0.010, after[:, 1].max()  # measured 7.4 mm
     assert max(steps.values()) <= slew + 1e-9, steps
     assert run.after_kill_s < 120, run.after_kill_s
+    no_process_left(out)
+
+
+@pytest.mark.slow
+def test_an_arm_module_stopped_half_a_second_in_realtime_stalls_is_lost_and_the_box_is_held(tmp_path):
+    """two_arm_transport in realtime at dt = 2 ms (the UR's rate: at 1 kHz this graph does not
+    keep up on 2 cores, docs/hardware.md), the left module SIGSTOPped for 0.5 s at the bridge's
+    t = 3.00 s line, mid-carry. The coordinator sees it stall within a few steps: the steps go
+    on without it, the path comes to rest and its share goes to the right arm; the bridge's
+    watchdog brakes it after 25 ms; it is lost by its liveliness and the box is held where it
+    is (docs/modes.md "A stalled member"). Measured by hand: within 2.9-3.5 mm through the
+    fault (3 runs); the bound here is the verdict's, as an undisturbed realtime run reaches
+    2.3-4.6 mm."""
+    out = tmp_path / "run"
+    run = launch_and_kill(
+        "two_arm_transport", "left", "t = 3.00 s", out, ["dt=0.002", "duration=5.0"], stop_s=0.5, timing="realtime"
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    report = json.loads((out / "report.json").read_text())
+    log = (out / "logs" / "coordinator.log").read_text()
+    assert re.search(r"left stalled at t = 3\.[0-9]+ s: its newest contact state lags", log), log[-3000:]
+    assert "left stalled" in log and "its share goes to the others" in log
+    assert [a["arm"] for a in report["lost_arms"]] == ["left"]
+    assert any("left stalled, the path comes to rest" in h["note"] for h in report["path_holds"])
+    print(f"\nmax position error {report['max_position_error_m'] * 1e3:.2f} mm")
+    assert report["max_position_error_m"] < 0.01 and report["torque_saturation_fraction"] == 0.0
+    steps = applied_torque_steps(out, ["left", "right"])
+    assert max(steps.values()) <= report["torque_slew_Nm"] + 1e-9, steps
     no_process_left(out)
