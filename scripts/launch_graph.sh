@@ -22,6 +22,10 @@
 # malformed scenario or command line (nothing started); 3 the run failed (a node died
 # or did not start, or no report was written); 130/143 interrupted (SIGINT/SIGTERM).
 set -euo pipefail
+if [ "${1:-}" = "-h" ] || [ "${1:-}" = "--help" ]; then  # the header above, without its '#'
+  sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "${BASH_SOURCE[0]}"
+  exit 0
+fi
 scenario="${1:?usage: launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing MODE] [--no-record] [--use-sim-time] [--namespace NS]}"
 shift
 # A file relative to the caller's folder stays that file after the cd below; anything

@@ -66,6 +66,17 @@ def test_every_executable_answers_help(node):
         assert "example:" in out and f"ros2 run {EXECUTABLES[node].replace('/', ' ')} --ros-args" in out
 
 
+def test_the_launch_script_answers_help_with_its_usage_and_starts_nothing(tmp_path):
+    for flag in ("--help", "-h"):
+        res = subprocess.run(
+            ["bash", os.path.join(REPO, "scripts", "launch_graph.sh"), flag],
+            capture_output=True, text=True, timeout=60, cwd=tmp_path,
+        )
+        assert res.returncode == 0 and res.stderr == "", res.stderr
+        assert res.stdout.startswith("Start a scenario's node graph") and "Exit codes: 0" in res.stdout
+        assert "[launch]" not in res.stdout and not os.listdir(tmp_path)
+
+
 def test_help_is_only_the_executables_own_flag():
     assert wants_help(["arm_module", "--help"]) and wants_help(["arm_module", "-h", "--ros-args"])
     assert not wants_help(["arm_module", "--ros-args", "-p", "x:=1", "--help"])  # after --ros-args: rcl's
