@@ -5,7 +5,10 @@ stands still: the object is held where the path was), and a resume restarts it
 smoothly: its rate r = dτ/dt rises from 0 to 1 over the ramp as the quintic
 10u³ − 15u⁴ + 6u⁵, so x_d starts from rest (ẋ_d = X'(τ) r, ẍ_d = X''(τ) r² + X'(τ) ṙ:
 no jump in the desired velocity or acceleration). A stop is the same ramp the other
-way: from the rate it has to 0 (the path goes on T·r₀/2 further), then held.
+way: from the rate it has to 0 (the path goes on T·r₀/2 further), then held. A stop
+during a resume starts with the resume's ṙ (a quintic Hermite term, so that ṙ, and with
+it ẍ_d, does not jump); a resume during a stop waits for the stop to end, then rises
+from rest (turning it mid-way would need a slope the resume's ramp cannot follow).
 """
 
 from __future__ import annotations
@@ -22,6 +25,18 @@ def _blend(u: float) -> tuple[float, float, float]:
     )
 
 
+def _slope_term(u: float) -> tuple[float, float, float]:
+    """h(u) = u(1 − u)³(1 + 3u) (slope 1 at 0, flat at 1, ≥ 0), its integral and its slope."""
+    return (
+        u - 6.0 * u**3 + 8.0 * u**4 - 3.0 * u**5,
+        0.5 * u**2 - 1.5 * u**4 + 1.6 * u**5 - 0.5 * u**6,
+        1.0 - 18.0 * u**2 + 32.0 * u**3 - 15.0 * u**4,
+    )
+
+
+_PEAK_SAMPLES = [i / 64 for i in range(65)]  # where a stop's r is looked at for its peak
+
+
 class PathClock:
     def __init__(self):
         self.mode = RUN
@@ -30,6 +45,8 @@ class PathClock:
         self._offset = 0.0  # RUN: t - tau (the time the path has stood still so far)
         self._ramp_s = 0.0
         self._r0 = 0.0  # RAMP, STOP: the rate the ramp starts from
+        self._d0 = 0.0  # STOP: dr/du it starts with (the resume's ṙ times the stop's time)
+        self._resume_after_stop = 0.0  # a resume asked for during a stop: its ramp, once at rest
         self.changes: list[tuple[float, str, float]] = []  # (run time, new mode, path time)
 
     @property
@@ -42,25 +59,33 @@ class PathClock:
             return t - self._offset, 1.0, 0.0
         if self.mode == HOLD:
             return self._tau0, 0.0, 0.0
-        T, r0 = self._ramp_s, self._r0
+        T, r0, d0 = self._ramp_s, self._r0, self._d0
         r1 = 1.0 if self.mode == RAMP else 0.0
         u = min(max((t - self._t0) / T, 0.0), 1.0)
         if u >= 1.0:  # the ramp has run: at full rate from here, or held where it stopped
-            tau_end = self._tau0 + T * 0.5 * (r0 + r1)
+            tau_end = self._tau0 + T * (0.5 * (r0 + r1) + 0.1 * d0)
             if r1 == 1.0:
                 self.mode = RUN
                 self._offset = self._t0 + T - tau_end
             else:
-                self.mode, self._t0, self._tau0 = HOLD, self._t0 + T, tau_end
+                self.mode, self._t0, self._tau0, self._d0 = HOLD, self._t0 + T, tau_end, 0.0
                 self.changes.append((self._t0, HOLD, tau_end))
+                if self._resume_after_stop:
+                    ramp, self._resume_after_stop = self._resume_after_stop, 0.0
+                    self.resume(self._t0, ramp)
             return self.at(t)
         s, S, ds = _blend(u)
-        return self._tau0 + T * (r0 * u + (r1 - r0) * S), r0 + (r1 - r0) * s, (r1 - r0) * ds / T
+        h, H, dh = _slope_term(u)
+        return (
+            self._tau0 + T * (r0 * u + (r1 - r0) * S + d0 * H),
+            r0 + (r1 - r0) * s + d0 * h,
+            ((r1 - r0) * ds + d0 * dh) / T,
+        )
 
     def hold(self, t: float) -> float:
         """Stop the path at run time t; returns the path time it stands at."""
         tau, _, _ = self.at(t)
-        self.mode, self._t0, self._tau0 = HOLD, t, tau
+        self.mode, self._t0, self._tau0, self._d0, self._resume_after_stop = HOLD, t, tau, 0.0, 0.0
         self.changes.append((t, HOLD, tau))
         return tau
 
@@ -68,12 +93,12 @@ class PathClock:
         """Start the path again from where it stands, reaching full rate after ramp_s."""
         if ramp_s <= 0.0:
             raise ValueError("ramp_s must be > 0")
-        if self.mode == STOP:  # stopping: rise again from the rate it has
-            self._ramp_from(t, ramp_s, RAMP)
+        if self.mode == STOP:  # stopping: at rest first (see the module's docstring)
+            self._resume_after_stop = ramp_s
             return
         if self.mode != HOLD:
             return
-        self.mode, self._t0, self._ramp_s, self._r0 = RAMP, t, ramp_s, 0.0
+        self.mode, self._t0, self._ramp_s, self._r0, self._d0 = RAMP, t, ramp_s, 0.0, 0.0
         self.changes.append((t, RAMP, self._tau0))
 
     def stop(self, t: float, ramp_s: float) -> None:
@@ -86,8 +111,15 @@ class PathClock:
         self._ramp_from(t, ramp_s, STOP)
 
     def _ramp_from(self, t: float, ramp_s: float, mode: str) -> None:
-        tau, r, _ = self.at(t)
+        tau, r, rdot = self.at(t)
         self.mode, self._t0, self._tau0, self._ramp_s, self._r0 = mode, t, tau, ramp_s, r
+        # A resume's rising rate carried on: no jump in ṙ; scaled down only if r would pass 1
+        # (with a stop shorter than 0.4 of the resume's ramp, as the coordinator's, it is not).
+        d0 = rdot * ramp_s if mode == STOP else 0.0
+        peak = max(r * (1.0 - _blend(u)[0]) + d0 * _slope_term(u)[0] for u in _PEAK_SAMPLES) if d0 > 0 else r
+        if peak > 1.0:
+            d0 *= max(0.0, 1.0 - r) / (peak - r)
+        self._d0 = d0
         self.changes.append((t, mode, tau))
 
     def move_hold(self, tau: float) -> None:
@@ -100,5 +132,5 @@ class PathClock:
 
     def start_at(self, t: float, tau: float) -> None:
         """Continue a run that was under way: at run time t the path stands at tau, held."""
-        self.mode, self._t0, self._tau0 = HOLD, t, tau
+        self.mode, self._t0, self._tau0, self._d0, self._resume_after_stop = HOLD, t, tau, 0.0, 0.0
         self.changes.append((t, HOLD, tau))
