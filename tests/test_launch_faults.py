@@ -86,7 +86,8 @@ def held_path_deviation(out, report: dict) -> np.ndarray:
 
     X = SE3Trajectory.from_waypoints(scenario_of(str(out)).waypoints)
     clock = PathClock()
-    holds = [float(re.search(r"the path stopped at t = ([0-9.]+) s", h["note"])[1]) for h in report["path_holds"]]
+    stops = [re.search(r"the path stopped at t = ([0-9.]+) s", h["note"]) for h in report["path_holds"]]
+    holds = [float(m[1]) for m in stops if m]  # (a stall's note: the path came to rest, held after)
     rows = []
     for m in read_bag(out / "bag", ["/object/odom_truth"]):
         t = m.log_time_ns * 1e-9
@@ -173,9 +174,9 @@ def test_an_arm_module_stopped_half_a_second_in_realtime_stalls_is_lost_and_the_
     t = 3.00 s line, mid-carry. The coordinator sees it stall within a few steps: the steps go
     on without it, the path comes to rest and its share goes to the right arm; the bridge's
     watchdog brakes it after 25 ms; it is lost by its liveliness and the box is held where it
-    is (docs/modes.md "A stalled member"). Measured by hand: within 2.9-3.5 mm through the
-    fault (3 runs); the bound here is the verdict's, as an undisturbed realtime run reaches
-    2.3-4.6 mm."""
+    is (docs/modes.md "A stalled member"), or, back first, it is in step again. Measured by
+    hand: within 2.9-3.5 mm through the fault (3 runs); the bound here is the verdict's, as
+    an undisturbed realtime run reaches 2.3-4.6 mm."""
     out = tmp_path / "run"
     run = launch_and_kill(
         "two_arm_transport", "left", "t = 3.00 s", out, ["dt=0.002", "duration=5.0"], stop_s=0.5, timing="realtime"
@@ -184,8 +185,12 @@ def test_an_arm_module_stopped_half_a_second_in_realtime_stalls_is_lost_and_the_
     report = json.loads((out / "report.json").read_text())
     log = (out / "logs" / "coordinator.log").read_text()
     assert re.search(r"left stalled at t = 3\.[0-9]+ s: its newest contact state lags", log), log[-3000:]
-    assert "left stalled" in log and "its share goes to the others" in log
-    assert [a["arm"] for a in report["lost_arms"]] == ["left"]
+    assert "its share goes to the others" in log
+    bridge_log = (out / "logs" / "sim_bridge.log").read_text()
+    assert re.search(r"left: no command for 1[0-9] steps \(watchdog 12\): holding", bridge_log), bridge_log[-2000:]
+    # Lost by its liveliness (0.3 s lease) or, should its state come back first, in step again.
+    lost = [a["arm"] for a in report.get("lost_arms", [])]
+    assert lost == ["left"] or not lost and "no member stalls" in log, log[-3000:]
     assert any("left stalled, the path comes to rest" in h["note"] for h in report["path_holds"])
     print(f"\nmax position error {report['max_position_error_m'] * 1e3:.2f} mm")
     assert report["max_position_error_m"] < 0.01 and report["torque_saturation_fraction"] == 0.0

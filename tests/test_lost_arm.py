@@ -237,6 +237,7 @@ def test_a_stalled_member_does_not_hold_the_steps_up_and_the_path_comes_to_rest_
     out = _feed(core, scn, ["right"], [103])  # 4: left stalls, the step is formed without it
     assert out is not None and core.stalled == {"left": 4 * DT} and core.last_stamp == 103 * DT
     assert core.members == ["left", "right"] and out.f_s.shape == (12,)  # still a member: its share stays
+    assert core.step_stamps == {"right": 103 * DT}  # no state of left's in the step: no command for it
     assert core.path.mode == "stop" and "left stalled at t = 0.099 s" in core.fault_log[-1]
     assert "the path comes to rest over 0.1 s" in core.fault_log[-1]
     share = out.f_s[[2, 8]]  # each arm's share of the weight (world z)

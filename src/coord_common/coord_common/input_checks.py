@@ -150,11 +150,15 @@ class ContactStateBounds:
         self.last = (ns, X.copy(), np.array(twist, dtype=float))
         return None
 
-    def predicted(self, ns: int) -> tuple[pin.SE3, np.ndarray] | None:
-        """The last plausible state carried on at its twist to stamp ns (None before one)."""
+    def predicted(self, ns: int, max_ahead_ns: int | None = None) -> tuple[pin.SE3, np.ndarray] | None:
+        """The last plausible state carried on at its twist to stamp ns, or for at most
+        max_ahead_ns and standing there (None before one)."""
         if self.last is None:
             return None
         t0, X0, tw = self.last
         h = max(ns - t0, 0) * 1e-9
+        stands = max_ahead_ns is not None and ns - t0 > max_ahead_ns
+        if stands:
+            h = max_ahead_ns * 1e-9
         X = pin.SE3(pin.exp3(tw[3:] * h) @ X0.rotation, X0.translation + tw[:3] * h)
-        return X, tw.copy()
+        return X, (np.zeros(6) if stands else tw.copy())

@@ -213,7 +213,7 @@ class CoordinatorCore:
     def _leave_check(self, arm: str, rest: list[str]) -> tuple[bool, str]:
         """The capacity check (_capacity_check), then: out but still attached, the arm
         holds its pose until released, so the path must be at rest meanwhile."""
-        ok, note = self._capacity_check(arm, rest)
+        ok, note = self._capacity_check(arm, [a for a in rest if a not in self._stall_shares])
         if not ok:
             return ok, note
         # Out but still attached, the arm holds its pose until released: leave at rest.
@@ -416,7 +416,13 @@ class CoordinatorCore:
         grace = FIRST_STATES_GRACE_S * 1e9
         now = {}
         for a, lag in lags.items():
-            if a not in newest or lag <= self._stall_after_ns:
+            if a not in newest:
+                continue
+            if a in self.stalled:  # in step again only once it has caught up with the steps formed
+                if newest[a] < self.last_stamp - self.sync.tolerance_ns:
+                    now[a] = lag
+                continue
+            if lag <= self._stall_after_ns:
                 continue
             others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
             if others - self._first_heard.get(a, newest[a]) > grace:
@@ -444,7 +450,7 @@ class CoordinatorCore:
             if lag > STALL_SHED_FACTOR * self._stall_after_ns and not shedding and "shed" not in record:
                 # Stalled this long, its driver has braked it (a brake carries no share): one
                 # member at a time, so that a graph lagging here and there does not toss the load.
-                ok, note = self._capacity_check(a, [m for m in members if m not in now])
+                ok, note = self._capacity_check(a, [m for m in self._carriers() if m != a and m not in now])
                 record["shed"] = ok
                 if ok:
                     self._stall_shares[a] = (t, self._stall_share(a, t), MIN_SHARE_SCALE, STALL_STOP_S)
@@ -454,7 +460,8 @@ class CoordinatorCore:
                 )
         was = bool(self.stalled)
         self.stalled = now
-        if now and not was and self._held_for is None and self.path.mode not in ("hold", "stop"):
+        # Each time (a lost arm's return may have resumed the path while one still stalls).
+        if now and self._held_for is None and self.path.mode not in ("hold", "stop"):
             self.path.stop(t, STALL_STOP_S)
             self._stall_stopped = True
             self.group.hold(
@@ -469,6 +476,11 @@ class CoordinatorCore:
                     f"the path resumes at t = {t:.3f} s from t = {self.path.at(t)[0]:.3f} s of the path "
                     f"(at full rate {STALL_RESUME_S:g} s later): no member stalls"
                 )
+
+    def _carriers(self) -> list[str]:
+        """The members that carry their share: not leaving (nor asked to), and not shed for a stall."""
+        g = self.group
+        return [a for a in g.members if not g.leave_check_excludes(a) and a not in self._stall_shares]
 
     def _stall_share(self, arm: str, t: float) -> float:
         """The scale of a stalled (or recovering) member's share of the load at run time t."""
@@ -687,16 +699,18 @@ class CoordinatorCore:
         return out
 
     def _compute(self, step: dict) -> CoordinatorOutput | None:
-        ref = next(a for a in self.all_arms if a in step)  # the time base: this arm's stamps
-        ns = step[ref][0]
-        for a in self.stalled:  # not in the step: its last state carried on to the step's stamp
-            predicted = self.contact_bounds[a].predicted(ns)
+        fresh = next(a for a in self.all_arms if a in step)  # the step's stamp: this arm's
+        ns = step[fresh][0]
+        # The time base: the first arm's stamps, a stalled one's too (stamps compare across arms).
+        ref = next(a for a in self.all_arms if a in step or a in self.stalled)
+        self.step_stamps = {a: v[0] for a, v in step.items() if a in self.all_arms}  # (a stalled arm: none)
+        for a in self.stalled:  # not in the step: its last state carried on, for a while
+            predicted = self.contact_bounds[a].predicted(ns, STALL_SHED_FACTOR * self._stall_after_ns)
             if predicted is None:  # (none of its states was plausible: nothing to carry on)
                 return None
             step[a] = (ns, predicted)
         k = self.clock.steps_between(self.sync.origin[ref], ns)
         self.last_stamp = ns
-        self.step_stamps = {a: v[0] for a, v in step.items() if a in self.all_arms}
         self.weights_changed = bool(self._capacity_due) and self._use_due_capacities()
         if round(k) % self.period_steps:
             return None  # multi-rate: not this step; the arms keep the newest command

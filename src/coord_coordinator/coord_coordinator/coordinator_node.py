@@ -467,6 +467,8 @@ class CoordinatorNode(Node):
         rec = self.rec
         path_t = self.core.path_time
         for i, a in enumerate(self.core.members):  # each arm's command in that arm's own stamp
+            if a not in stamps:  # stalled: no state of its own in the step (it stays on its last command)
+                continue
             values = [*out.psi[6 * i : 6 * i + 6].tolist(), *out.f_s[6 * i : 6 * i + 6].tolist(), path_t]
             data = self._command.encode(stamps[a], values)
             self.command_pub[a].publish(data)

@@ -47,13 +47,13 @@ class GroupMembership:
         self.hold_note = ""  # why the path is held, when it is (the members' note)
 
     # ------------------------------------------------------------------ requests
+    def leave_check_excludes(self, a: str) -> bool:
+        """Is member `a` leaving, or asked to (its share is going)?"""
+        return self.status[a] == LEAVING or self._requests.get(a) in ("leave", "drop")
+
     def leave_check(self, arm: str) -> tuple[bool, str]:
         """Whether the group can do without `arm`, and those already leaving."""
-        rest = [
-            a
-            for a in self.members
-            if a != arm and self.status[a] != LEAVING and self._requests.get(a) not in ("leave", "drop")
-        ]
+        rest = [a for a in self.members if a != arm and not self.leave_check_excludes(a)]
         return self._leave_check(arm, rest)
 
     def request(self, arm: str, cooperative: bool) -> tuple[bool, str]:
