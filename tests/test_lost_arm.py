@@ -259,6 +259,29 @@ def test_a_stalled_member_does_not_hold_the_steps_up_and_the_path_comes_to_rest_
     assert out.f_s[2] == pytest.approx(out.f_s[8], rel=1e-6) and not core._stall_shares
 
 
+def test_a_stall_keeps_the_run_time_on_the_first_arms_stamps_and_carries_its_state_on_only_a_while():
+    """left first heard 50 steps after right (as a coordinator started mid-run hears them):
+    its stamps are the time base, stalled or not; its state is carried on at its twist
+    for twice the bound, then stands."""
+    scn = load_scenario(scenario_path("two_arm_transport"), [])
+    core = CoordinatorCore(scn, lost_after_steps=250, stall_after_steps=3)
+    for a in scn.arm_names:
+        core.on_capacity(a, np.full(6, 200.0))
+    X = {a: initial_grasp_pose(scn, a) for a in scn.arm_names}
+    twist = np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])  # left moving at 0.1 m/s along y
+    for k in range(0, 201):
+        core.on_contact("right", k * DT, X["right"], np.zeros(6))
+        if k >= 50:
+            core.on_contact("left", k * DT, X["left"], twist)
+    assert core._last_run_t == pytest.approx(0.150)  # (200 - 50) steps of left's
+    for k in range(201, 221):
+        core.on_contact("right", k * DT, X["right"], np.zeros(6))
+    assert "left" in core.stalled and core._last_run_t == pytest.approx(0.170)  # not right's 0.220
+    predicted = core.contact_bounds["left"].predicted(220 * DT, 6 * DT)
+    np.testing.assert_allclose(predicted[0].translation - X["left"].translation, [0.0, 0.1 * 0.006, 0.0], atol=1e-12)
+    assert not np.any(predicted[1])  # standing after the 6 steps
+
+
 def test_a_stalled_members_state_is_predicted_and_a_rigid_objects_state_taken_from_the_others():
     from coord_coordinator.estimation import ContactEstimator
 

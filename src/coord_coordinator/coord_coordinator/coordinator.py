@@ -159,8 +159,7 @@ class CoordinatorCore:
         # Squeezes at junctions in `measured` mode (memo 3.3, solution 1): each corrects its F_Ic by
         # integrating f_I minus the sensed squeeze along its axis, the junction's wrench a source of each step.
         self.measured = [
-            (i, s)
-            for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
+            (i, s) for i, s in enumerate(q for q in scenario.controller.squeeze if q.junction is not None)
             if s.mode == "measured"
         ]
         self.junction_sources = [JUNCTION_SOURCE + s.junction for _, s in self.measured]
@@ -268,7 +267,8 @@ class CoordinatorCore:
                     f"(limit {self.leave_max:.0%}), as it reports almost none left (alpha {self.alphas[who].min():.2g})"
                 )
             return False, (
-                f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} (limit {self.leave_max:.0%})"
+                f"without {arm}, {who} would need {use:.0%} of its torque capacity {what} "
+                f"(limit {self.leave_max:.0%})"
             )
         return True, f"without {arm}, the most loaded arm ({who}) would use {use:.0%} of its capacity"
 
@@ -397,15 +397,20 @@ class CoordinatorCore:
         for a, why in gone.items():
             self._lose(a, why)
 
+    def _others_past_grace(self, a: str, members: list[str]) -> int | None:
+        """The other members' newest stamp, once it is FIRST_STATES_GRACE_S past member `a`'s
+        first state (heard of) and a step has been formed; None before."""
+        newest = self.sync.newest
+        if self.last_stamp is None:
+            return None
+        others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
+        return others if others - self._first_heard.get(a, newest[a]) > FIRST_STATES_GRACE_S * 1e9 else None
+
     def _silent_while_others_moved(self, a: str, members: list[str], bound: int) -> bool:
         """Has member `a` (heard of) sent nothing while the others moved on by more than
-        `bound` (ns), a step having been formed, and past FIRST_STATES_GRACE_S of its first state?"""
-        if self.last_stamp is None:
-            return False
-        newest = self.sync.newest
-        others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
-        moved_on = others - self._advanced_at.get(a, newest[a])
-        return moved_on > bound and others - self._first_heard.get(a, newest[a]) > FIRST_STATES_GRACE_S * 1e9
+        `bound` (ns), past the grace of its first states (_others_past_grace)?"""
+        others = self._others_past_grace(a, members)
+        return others is not None and others - self._advanced_at.get(a, self.sync.newest[a]) > bound
 
     def _update_stalls(self) -> None:
         """Which members lag the others by more than `stall_after_steps` (heard of, past their
@@ -413,7 +418,6 @@ class CoordinatorCore:
         members = self.group.members
         lags = self.sync.lag_ns(members) if len(members) >= 2 and self.last_stamp is not None else {}
         newest, dt_ns = self.sync.newest, self.clock.dt_ns
-        grace = FIRST_STATES_GRACE_S * 1e9
         now = {}
         for a, lag in lags.items():
             if a not in newest:
@@ -422,10 +426,7 @@ class CoordinatorCore:
                 if newest[a] < self.last_stamp - self.sync.tolerance_ns:
                     now[a] = lag
                 continue
-            if lag <= self._stall_after_ns:
-                continue
-            others = max((newest[o] for o in members if o != a and o in newest), default=newest[a])
-            if others - self._first_heard.get(a, newest[a]) > grace:
+            if lag > self._stall_after_ns and self._others_past_grace(a, members) is not None:
                 now[a] = lag
         t = self._last_run_t
         for a in set(self.stalled) - set(now):
@@ -720,7 +721,7 @@ class CoordinatorCore:
         if not members or self.law is None:  # no group, or one that does not hold every part
             return None
         contacts = {a: v[1] for a, v in step.items()}
-        q, v = self.estimator.estimate(contacts, members, self.law.model, predicted=set(self.stalled))
+        q, v = self.estimator.estimate(contacts, members, self.law.model, predicted=self.stalled)
         self._last_state = (q, v)
         self.last_estimate = (ns, q, v)
         lam, scales = self.group.ramped(ns)

@@ -32,7 +32,7 @@ from coord_common.hardware import JointMap
 from coord_common.modes import LOST
 from coord_common.object_model import state_to_world
 from coord_common.se3 import norm
-from coord_common.stamps import seconds
+from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_coordinator.health import coordinator_health, group_levels
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder
@@ -153,7 +153,7 @@ class CoordinatorNode(Node):
             lost_after = LOST_AFTER_STEPS[p.timing]
         stall_after = p.stall_after_steps
         if stall_after < 0:
-            stall_after = max(2, round(STALL_AFTER_S / scn.dt)) if p.timing == "realtime" else 0
+            stall_after = max(2, StepClock(scn.dt).steps_in(STALL_AFTER_S)) if p.timing == "realtime" else 0
         self.core = CoordinatorCore(
             scn, source, lost_after, await_path_times=p.resume_from_arms, stall_after_steps=stall_after
         )

@@ -11,6 +11,8 @@ to the contact states they report).
 
 from __future__ import annotations
 
+from collections.abc import Container
+
 import numpy as np
 import pinocchio as pin
 
@@ -33,7 +35,7 @@ class ContactEstimator:
     def __init__(self):
         self._last_q: np.ndarray | None = None  # a joint's turn is taken nearest its last estimate
 
-    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel, predicted: set[str] = frozenset()):
+    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel, predicted: Container[str] = ()):
         """(q, v) of the object model from the members' contact states of one step. A rigid
         object's from the measured ones alone when some are `predicted` (a stalled member's);
         a part's joint needs both its grasps, so with joints the predictions are used."""
@@ -53,7 +55,7 @@ class ExternalOdometry:
     source = "object_odom"
     sources = (OBJECT_SOURCE,)
 
-    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel, predicted: set[str] = frozenset()):
+    def estimate(self, contacts: Contacts, members: list[str], model: ObjectModel, predicted: Container[str] = ()):
         if model.nj:
             raise ValueError("object_odom gives the root alone: an object with joints needs state_source contact_odom")
         X, tw = contacts[OBJECT_SOURCE]

@@ -161,7 +161,7 @@ class SimBridgeNode(Node):
         self.long_waits = 0  # lockstep steps whose commands took longer than command_timeout_s
         watchdog = p.watchdog_steps
         if watchdog < 0:
-            watchdog = max(2, round(WATCHDOG_REALTIME_S / scn.dt)) if self.timing == "realtime" else 100
+            watchdog = max(2, StepClock(scn.dt).steps_in(WATCHDOG_REALTIME_S)) if self.timing == "realtime" else 100
         self.publish_truth = p.publish_truth
         self._truth_every = max(1, int(round(p.truth_period_s / scn.dt)))
         self.wait_for = p.wait_for_subscribers
