@@ -136,6 +136,7 @@ def test_a_parameter_set_at_run_time_is_refused(coordinator):
         (Parameter("state_source", value="gps"), "parameter state_source: contact_odom or object_odom"),
         (Parameter("state_source", value=3), "parameter state_source"),  # wrong type: no traceback
         (Parameter("scenario_file", value="nowhere"), "no such scenario file or name: 'nowhere'"),
+        (Parameter("stall_after_steps", value=-2), "parameter stall_after_steps: must be >= -1"),
     ],
 )
 def test_a_bad_parameter_stops_the_node_naming_it(override, text, capfd):
