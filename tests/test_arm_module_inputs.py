@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coord_arm_module.arm_module import ArmModuleCore, InputError
+from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND, ArmModuleCore, InputError
 from coord_common.cell import initial_joint_positions
 
 DT = 1_000_000
@@ -87,11 +87,33 @@ def test_lockstep_uses_the_previous_steps_command_and_waits_for_it(core):
 def test_realtime_holds_when_the_coordinator_is_stale(transport):
     core = ArmModuleCore(transport, "left", lockstep=False, stale_after_s=0.01)
     q, v = np.full(core.n, 0.1), np.zeros(core.n)
-    assert core.on_joint_state(0, q, v).mode == "hold"
-    core.on_command(0, np.zeros(6), np.zeros(6))
+    assert core.on_joint_state(0, q, v) is None  # waits for its first command
+    assert core.on_command(0, np.zeros(6), np.zeros(6)).mode == "cooperative"
     assert core.on_joint_state(5 * DT, q, v).mode == "cooperative"
     modes = [core.on_joint_state(k * DT, q, v).mode for k in range(6, 50)]
     assert modes[:5] == ["cooperative"] * 5 and modes[-1] == "grasp_hold"  # older than 10 ms: the grasp held
+
+
+def test_realtime_first_state_waits_for_the_first_command(transport):
+    """Realtime, before any command: a state is answered by the first command when it
+    comes (a newer state takes the waiting one's place), not by a hold that carries no
+    load; after stale_after_s of stamps without one, the joints are held."""
+    core = ArmModuleCore(transport, "left", lockstep=False, stale_after_s=0.01)
+    q, v = np.full(core.n, 0.1), np.zeros(core.n)
+    assert core.on_joint_state(0, q, v) is None
+    assert core.on_joint_state(DT, q, v) is None and core.pending[0] == DT
+    f_s = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])
+    res = core.on_command(0, np.zeros(6), f_s)
+    assert res.mode == "cooperative" and core.pending is None
+    ref = ArmModuleCore(transport, "left", lockstep=False, stale_after_s=0.01)
+    ref.on_command(0, np.zeros(6), f_s)  # the same command there before the state
+    np.testing.assert_array_equal(res.tau, ref.on_joint_state(DT, q, v).tau)
+
+    late = ArmModuleCore(transport, "left", lockstep=False, stale_after_s=0.01)
+    for k in range(10):
+        assert late.on_joint_state(k * DT, q, v) is None  # within 10 ms of the first state
+    res = late.on_joint_state(11 * DT, q, v)
+    assert res.mode == "hold" and res.reason == HOLD_BEFORE_FIRST_COMMAND and late.pending is None
 
 
 def test_one_future_stamp_never_becomes_the_reference(core):

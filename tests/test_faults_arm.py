@@ -180,7 +180,8 @@ def test_an_arm_not_grasping_or_without_a_share_holds_its_joints(transport):
     assert res.mode == "hold" and core.grasp_holds == []
     # No command ever (the start of a realtime run): the joint hold too.
     rt = _core(transport, lockstep=False, stale_after_s=0.01)
-    assert rt.on_joint_state(0, q, v).mode == "hold"
+    assert [rt.on_joint_state(k * DT, q, v) for k in range(11)] == [None] * 11  # waits stale_after_s for it
+    assert rt.on_joint_state(11 * DT, q, v).mode == "hold"
 
 
 def test_realtime_stale_commands_hold_the_grasp_and_return(transport):

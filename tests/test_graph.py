@@ -19,7 +19,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from conftest import REPO, scenario_path
-from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND
 from coord_bringup.graph import run_in_process
 from coord_common.config import load_scenario
 from coord_common.se3 import pose_from_wire
@@ -294,18 +293,18 @@ def _hold_steps(nodes: dict) -> dict:
 def test_realtime_mode_runs_and_tracks(tmp_path):
     """realtime: the bridge steps on its timer and applies commands as they come;
     here the loop is slower than dt, so commands arrive late but the arms never
-    fall back to holding (stale_after_s) and tracking stays sub-millimetre."""
+    fall back to holding (stale_after_s) and tracking stays sub-millimetre. The cell
+    stays at rest until the first commands: no arm sends a hold before them."""
     seen = {}
     r = run_in_process(
         SCENARIO, ["duration=1.0"], str(tmp_path), timing="realtime", timeout_s=120, inspect=lambda n: seen.update(n)
     )
     assert r["steps"] == 1000 and r["samples"] > 900
-    assert r["rms_position_error_m"] < 1e-3
+    assert r["rms_position_error_m"] < 2e-4  # a sag at the start gave 0.3-0.5 mm
     assert abs(r["internal_force_measured_N"] - 20.0) < 1.0
     holds = _hold_steps(seen)
-    assert len(holds) == 2, holds
-    for by_reason in holds.values():  # only the first states, before the first command exists
-        assert set(by_reason) <= {HOLD_BEFORE_FIRST_COMMAND} and sum(by_reason.values()) <= 5, holds
+    assert len(holds) == 2 and all(not by_reason for by_reason in holds.values()), holds
+    assert all(a["held_steps"] == 0 for a in r["command_age_steps"].values()), r["command_age_steps"]
 
 
 def test_capacity_weights_over_the_graph(tmp_path):

@@ -189,7 +189,7 @@ class ArmModuleCore:
                 del self.commands[k]
         # A newer command than the awaited one: that one will not come (one publisher's commands
         # arrive in order; a restarted coordinator starts from the states it has seen).
-        if self.pending is not None and self.wanted_ns <= stamp_ns:
+        if self.pending is not None and (self.wanted_ns <= stamp_ns or not self.lockstep):
             ns, q, v = self.pending
             self.pending = None
             return self._out(self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns))
@@ -233,6 +233,13 @@ class ArmModuleCore:
             return None
         newest = max(self.commands) if self.commands else None
         if newest is None:
+            # Before the first command the state waits for it, for up to stale_after_s (a newer
+            # state takes its place): a hold sent meanwhile carries no load, it would be the
+            # driver's first torque, and the switch to the commanded one a slew-limited step.
+            if stamp_ns - self.origin_ns <= self.stale_ns:
+                self.pending = (stamp_ns, q, v)
+                return None
+            self.pending = None
             return self._hold(q, v, HOLD_BEFORE_FIRST_COMMAND)
         if self.dropped:  # a command from before the drop: its F_s is the others' now
             return self._coordinator_silent(q, v, DROPPED)

@@ -100,6 +100,15 @@ PARAMETERS = NodeParameters(
             positive,
         ),
         Param(
+            "realtime_start_wait_s",
+            "double",
+            2.0,
+            "realtime: the longest wall time the cell stays at rest after its first state, until every arm "
+            "has sent a command (a robot on its brakes before its controller runs); then it starts, "
+            "holding an arm that has none",
+            positive,
+        ),
+        Param(
             "watchdog_steps",
             "integer",
             -1,
@@ -158,6 +167,8 @@ class SimBridgeNode(Node):
         self.timing = p.timing
         self.command_timeout = p.command_timeout_s
         self.wait_limit = p.lockstep_wait_limit_s
+        self.start_wait = p.realtime_start_wait_s
+        self._released = False  # realtime: the first commands have come (or the start wait ran out)
         self.long_waits = 0  # lockstep steps whose commands took longer than command_timeout_s
         watchdog = p.watchdog_steps
         if watchdog < 0:
@@ -308,11 +319,13 @@ class SimBridgeNode(Node):
             self.started = True
             self._wall0 = now
             self.get_logger().info("all peers present: stepping")
+            # The first state; in realtime the cell stays at rest until each arm answers it
+            # (_realtime_tick): a first held step would let the object sag under holds that do
+            # not carry it, then the switch to the commands is slew-limited (2 mm at dt 2 ms).
+            self._publish_state()
             if self.timing == "realtime":  # a driver's cycle: wall time, whatever /clock says
                 period = self.steps_per_tick * self.scenario.dt
                 self.create_timer(period, self._realtime_tick, clock=steady_clock())
-            else:
-                self._publish_state()
             return
         if self.timing == "lockstep" and not self.done and self._all_in():
             self._step()  # every arm left is held by the watchdog: nothing to wait for
@@ -505,16 +518,34 @@ class SimBridgeNode(Node):
         if self.done:
             return
         now = time.monotonic()
+        if not self._released and not self._release(now):
+            return
         self.cycle_s.append(now - (self._wall0 + self.k * self.scenario.dt))  # how late this tick is
         for _ in range(self.steps_per_tick):
             self._actuate()
-            self._publish_state()
+            if self.published_step != self.k:  # state 0 went out at the start
+                self._publish_state()
             self.cell.step()
             self.k += 1
             if self.k >= self.n_steps:
                 self._finish()
                 return
             self._progress()
+
+    def _release(self, now: float) -> bool:
+        """Realtime start: step once every arm has a command, or the start wait has run out
+        (an arm without one is then held by the watchdog). The cycle's clock starts here."""
+        waiting = [a for a in self.names if self.driver.arms[a].command is None]
+        if waiting and now - self._wall0 < self.start_wait:
+            return False
+        if waiting:
+            self.get_logger().error(
+                f"no first command from {waiting} within {self.start_wait:g} s (realtime_start_wait_s): "
+                "starting, those arms held"
+            )
+        self._released = True
+        self._wall0 = now
+        return True
 
     def _progress(self) -> None:
         if self.k % max(1, self.n_steps // 10) == 0:
