@@ -118,8 +118,10 @@ def _column(path, name):
     return np.array([float(r[name]) for r in rows])
 
 
-def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, tmp_path):
-    """scripts/launch_graph.sh starts one process per node; in lockstep the result
+@pytest.mark.parametrize("compose, processes", [("none", 4), ("controllers", 2), ("driver", 2)])
+def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, tmp_path, compose, processes):
+    """scripts/launch_graph.sh starts one process per node, or (--compose) the coordinator
+    and the arm modules in one, or the arm modules in the bridge's; in lockstep the result
     is the in-process one, step for step."""
     out = tmp_path / "multi"
     res = subprocess.run(
@@ -131,12 +133,15 @@ def test_multi_process_graph_from_the_script_matches_in_process(in_process_run, 
             str(out),
             "--set",
             "duration=2.0",
+            "--compose",
+            compose,
         ],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert res.returncode == 0, res.stderr[-3000:]
+    assert f"two_arm_transport: {processes} processes" in res.stderr
     r = json.loads((out / "report.json").read_text())
     assert r["n_arms"] == 2 and r["missed_steps"] == 0 and r["steps"] == 2000
     assert r["rms_position_error_m"] < 1e-4

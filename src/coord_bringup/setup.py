@@ -45,6 +45,7 @@ setup(
             "graph = coord_bringup.graph:main",
             "direct_run = coord_bringup.direct_run:main",
             "sequencer = coord_bringup.sequencer_node:main",
+            "compose = coord_bringup.compose:main",
         ],
     },
 )

@@ -50,25 +50,42 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
     if table is not None and wants_help(args):
         print(help_text(table))
         return 0
+    name = _node_name(node_cls, args)
+    return spin_nodes([(name, node_cls)], args, (lambda nodes: until(nodes[0])) if until else None, linger_s)
+
+
+def spin_nodes(
+    factories: list[tuple[str, Callable]],
+    args: list[str],
+    until: Callable | None = None,
+    linger_s: float = 1.0,
+) -> int:
+    """Run several nodes in this process on one executor (`factories`: (name for the
+    logs, a callable that builds the node once rclpy is up)). `until(nodes)` returns an
+    rclpy Future that ends the run; none: until shutdown."""
     rclpy.init(args=args)
-    node = None
+    nodes: list = []
+    current = factories[0][0]  # the node being built, for a start-up failure's FATAL line
     try:
         try:
-            node = node_cls()
+            for name, build in factories:
+                current = name
+                nodes.append(build())
         except SystemExit as exc:
             return int(exc.code or 2)
         except Exception as exc:  # e.g. no IK solution for the start pose: say so, not only a traceback
             if not rclpy.ok():  # interrupted while starting: a clean stop
                 return 0
-            return _fatal(_node_name(node_cls, args), "start-up failed", exc)
+            return _fatal(current, "start-up failed", exc)
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         # spin_once with a timeout, in a Python loop: the EventsExecutor's blocking
         # spin(), spin_until_future_complete() and spin_once(None) never fired this
         # node's timers when it ran in a process of its own (rclpy 7.1.6, seen here).
-        finished = until(node) if until is not None else Future()
+        finished = until(nodes) if until is not None else Future()
         global _cpu_at_spin
-        _cpu_at_spin = time.process_time()  # the node is built: the rest is its run
+        _cpu_at_spin = time.process_time()  # the nodes are built: the rest is their run
         while rclpy.ok() and not finished.done():
             executor.spin_once(timeout_sec=0.1)
         end = time.monotonic() + linger_s  # so that latched results reach late subscribers
@@ -81,15 +98,21 @@ def spin_node(node_cls, argv: list[str] | None = None, until: Callable | None = 
         # A callback that ran on into a shutdown (Ctrl-C mid-publish) is a clean stop.
         if not rclpy.ok():
             return 0
-        return _fatal(node.get_name(), "failed while running", exc)
-    except Exception as exc:  # a callback raised: the node is dead, and its log must say why
-        return _fatal(node.get_name() if node is not None else _node_name(node_cls, args), "failed while running", exc)
+        return _fatal(_names(nodes, current), "failed while running", exc)
+    except Exception as exc:  # a callback raised: the process is dead, and its log must say why
+        return _fatal(_names(nodes, current), "failed while running", exc)
     finally:
-        if node is not None:
-            _write_stats(node)
+        if nodes:
+            _write_stats(_names(nodes, current))
+        for node in nodes:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def _names(nodes: list, fallback: str) -> str:
+    """The nodes of this process, for its FATAL line and its stats: `a+b+c`."""
+    return "+".join(n.get_name() for n in nodes) if nodes else fallback
 
 
 def _node_name(node_cls, args: list[str]) -> str:
@@ -112,14 +135,13 @@ def _fatal(name: str, what: str, exc: BaseException) -> int:
 _cpu_at_spin: float | None = None  # process CPU seconds when the node started spinning
 
 
-def _write_stats(node) -> None:
+def _write_stats(name: str) -> None:
     """With COORD_STATS_DIR set (the benchmark), the process's CPU time at exit, the part
     of it spent before the node spun (imports, models, the simulator: `cpu_startup_s`),
     and the main thread's (the Python callbacks and rclpy; the rest is DDS's threads)."""
     folder = os.environ.get("COORD_STATS_DIR")
     if not folder:
         return
-    name = node.get_name()
     stats = {
         "node": name,
         "cpu_s": time.process_time(),
