@@ -7,13 +7,20 @@ prints a table. Not part of the test suite: it measures this machine.
    its report: steps/s, and the ratio to the floor of the same run.
 3. The graph in realtime at dt = 2 ms and 1 ms: achieved step rate, the age of the
    command applied (steps between the state it answers and the step it acts on:
-   p50, p99, max, the fraction more than one step old), tracking RMS against lockstep.
+   p50, p99, max, the fraction more than one step old), tracking RMS against lockstep
+   at the same dt. One process per node, and composed (launch_graph.sh --compose):
+   `controllers` (the coordinator and the arm modules in one process, as beside a real
+   driver) and, with 2 arms, `driver` (the arm modules in the bridge's process).
 4. CPU per step of each node, from its process CPU time: all of it (`cpu_us_per_step`), the
    part after start-up (`cpu_loop_us_per_step`: imports, models and the simulator excluded;
    a short run's total is mostly its start-up), and of that the main thread's (the Python
    callbacks and rclpy; the rest is the DDS threads').
 5. Scaling: 2, 3 and 4 arms (two_arm_transport, three_arm_ring, four_arm_ring).
-6. Multi-rate: coordinator.period_steps 1, 2, 4 at dt = 1 ms in realtime.
+6. Multi-rate: coordinator.period_steps 1, 2, 4 at dt = 1 ms in realtime, one process
+   per node and `controllers` composed.
+8. Driver profiles (issue 13; `--only drivers`): two_arm_transport in realtime at dt =
+   1 ms behind `driver_profile` ideal, franka (1 kHz) and ur (500 Hz), one process per
+   node and `controllers` composed: RMS and max error, saturation, RMS against ideal's.
 7. Faults under load (issue 15; not in the default set, `--only flood,cpu_hog`), on
    two_arm_transport in lockstep after a quiet run of it:
    - `flood`: a flooder process (coord_bringup.flood) publishes bad messages
@@ -44,8 +51,10 @@ import time
 SCALING = {2: "two_arm_transport", 3: "three_arm_ring", 4: "four_arm_ring"}
 ARMS = {2: ["left", "right"], 3: ["left", "right", "front"], 4: ["left", "right", "front", "back"]}
 DEFAULT_PARTS = ("floor", "lockstep", "realtime", "scaling", "multirate")
-# Slow, and not in the default set: faults under load (issue 15), two_arm_transport in lockstep.
-PARTS = (*DEFAULT_PARTS, "flood", "cpu_hog")
+# Not in the default set: faults under load (issue 15), two_arm_transport in lockstep; the
+# driver profiles (issue 13).
+PARTS = (*DEFAULT_PARTS, "flood", "cpu_hog", "drivers")
+COMPOSITIONS = ("none", "controllers", "driver")  # launch_graph.sh --compose
 HOG = "while True: pass"  # a busy loop: one core's worth of load per process
 
 
@@ -89,21 +98,30 @@ def floor(n_arms: int, steps: int) -> dict:
     }
 
 
-def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: str, allow_failure: bool = False) -> dict:
+def graph(
+    scenario: str,
+    sets: list[str],
+    timing: str,
+    record: bool,
+    out_dir: str,
+    allow_failure: bool = False,
+    compose: str = "none",
+) -> dict:
     """Items 2-4: one run of the multi-process graph through scripts/launch_graph.sh.
     `allow_failure`: a run that failed (exit 3: a node died) is measured as far as it
-    got (`exit_code`, `failure`), not raised."""
+    got (`exit_code`, `failure`), not raised. `compose`: launch_graph.sh --compose."""
     stats = os.path.join(out_dir, "stats")
     os.makedirs(stats, exist_ok=True)
     cmd = ["bash", os.path.join(repo_root(), "scripts", "launch_graph.sh"), scenario, "--out", out_dir]
     cmd += ["--timing", timing] + [x for s in sets for x in ("--set", s)] + ([] if record else ["--no-record"])
+    cmd += ["--compose", compose]
     env = {**os.environ, "COORD_STATS_DIR": stats}
     t0 = time.monotonic()
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
     if res.returncode not in (0, 1) and not (allow_failure and res.returncode == 3):
         # 1: the run worked, its verdict failed (recorded below)
         raise RuntimeError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stderr[-2000:]}")
-    sim_file = os.path.join(out_dir, "logs", "sim_bridge.json")
+    sim_file = os.path.join(out_dir, "logs", "sim_bridge.json")  # summary_file, in the params file
     sim = {"steps": 0, "wall_time_s": float("nan"), "missed_steps": None}  # the bridge did not finish
     if os.path.exists(sim_file):
         with open(sim_file) as f:
@@ -120,6 +138,7 @@ def graph(scenario: str, sets: list[str], timing: str, record: bool, out_dir: st
     r = {
         "scenario": os.path.basename(scenario),
         "timing": timing,
+        "compose": compose,
         "record": record,
         "sets": sets,
         "steps": steps,
@@ -313,17 +332,39 @@ def main(argv: list[str] | None = None) -> int:
     if "realtime" in parts:
         for k in ks:
             scn = os.path.join(scn_dir, f"{SCALING[k]}.yaml")
-            for dt in (0.002, 0.001):
-                r = graph(scn, [dur, f"dt={dt}"], "realtime", True, os.path.join(tmp, f"rt_{k}_{dt}"))
-                lock = result.get("lockstep_full", {}).get(f"{k}_arms")
-                if lock and "rms_position_error_m" in r and dt == 0.001:
-                    r["rms_ratio_to_lockstep"] = r["rms_position_error_m"] / lock["rms_position_error_m"]
-                note("realtime", f"{k}_arms_dt_{dt * 1e3:g}ms", r)
+            # The lockstep figure at each dt, for the realtime runs' RMS ratio.
+            locks = {0.001: result.get("lockstep_full", {}).get(f"{k}_arms")}
+            lock2 = graph(scn, [dur, "dt=0.002"], "lockstep", True, os.path.join(tmp, f"lock_full_{k}_2ms"))
+            note("lockstep_full", f"{k}_arms_dt_2ms", lock2)
+            locks[0.002] = lock2
+            for compose in COMPOSITIONS if k == 2 else COMPOSITIONS[:2]:
+                for dt in (0.002, 0.001):
+                    out = os.path.join(tmp, f"rt_{k}_{dt}_{compose}")
+                    r = graph(scn, [dur, f"dt={dt}"], "realtime", True, out, compose=compose)
+                    lock = locks.get(dt)
+                    if lock and lock.get("rms_position_error_m") and r.get("rms_position_error_m") is not None:
+                        r["rms_ratio_to_lockstep"] = r["rms_position_error_m"] / lock["rms_position_error_m"]
+                    tag = "" if compose == "none" else f"_{compose}"
+                    note("realtime", f"{k}_arms_dt_{dt * 1e3:g}ms{tag}", r)
     if "multirate" in parts:
         scn = os.path.join(scn_dir, f"{SCALING[2]}.yaml")
-        for n in (1, 2, 4):
-            r = graph(scn, [dur, f"coordinator.period_steps={n}"], "realtime", True, os.path.join(tmp, f"mr_{n}"))
-            note("multirate_dt_1ms", f"period_{n}", r)
+        for compose in COMPOSITIONS[:2]:
+            for n in (1, 2, 4):
+                sets = [dur, f"coordinator.period_steps={n}"]
+                r = graph(scn, sets, "realtime", True, os.path.join(tmp, f"mr_{n}_{compose}"), compose=compose)
+                note("multirate_dt_1ms", f"period_{n}" + ("" if compose == "none" else f"_{compose}"), r)
+    if "drivers" in parts:  # issue 13: each profile at its rate, against ideal's
+        scn = os.path.join(scn_dir, f"{SCALING[2]}.yaml")
+        for compose in COMPOSITIONS[:2]:
+            ideal = None
+            for profile in ("ideal", "franka", "ur"):
+                sets = [dur, f"driver_profile={profile}"]
+                out = os.path.join(tmp, f"drv_{profile}_{compose}")
+                r = graph(scn, sets, "realtime", True, out, allow_failure=True, compose=compose)
+                ideal = r if profile == "ideal" else ideal
+                if ideal and ideal.get("rms_position_error_m") and r.get("rms_position_error_m") is not None:
+                    r["rms_ratio_to_ideal"] = r["rms_position_error_m"] / ideal["rms_position_error_m"]
+                note("drivers_dt_1ms", profile + ("" if compose == "none" else f"_{compose}"), r)
     if "flood" in parts or "cpu_hog" in parts:  # issue 15: two_arm_transport in lockstep, quiet, then loaded
         scn = os.path.join(scn_dir, f"{SCALING[2]}.yaml")
         quiet = graph(scn, [dur], "lockstep", True, os.path.join(tmp, "quiet"))
