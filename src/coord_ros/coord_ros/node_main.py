@@ -81,8 +81,10 @@ def spin_nodes(
         for node in nodes:
             executor.add_node(node)
         # spin_once with a timeout, in a Python loop: the EventsExecutor's blocking
-        # spin(), spin_until_future_complete() and spin_once(None) never fired this
-        # node's timers when it ran in a process of its own (rclpy 7.1.6, seen here).
+        # spin(), spin_until_future_complete() without a timeout and spin_once(None)
+        # never fired this node's timers when it ran in a process of its own (rclpy
+        # 7.1.6, seen here). With a timeout it does; on the command age it made no
+        # difference measured here (2026-12-22, 2 realtime runs each of 3 graphs).
         finished = until(nodes) if until is not None else Future()
         global _cpu_at_spin
         _cpu_at_spin = time.process_time()  # the nodes are built: the rest is their run
