@@ -67,3 +67,12 @@ def test_the_launch_script_refuses_an_unknown_composition(tmp_path):
     )
     assert res.returncode == 2 and "--compose must be none, controllers or driver, not 'all'" in res.stderr
     assert not os.listdir(tmp_path)
+
+
+def test_the_demo_passes_compose_to_the_graph_and_refuses_it_with_direct(tmp_path):
+    res = subprocess.run(
+        ["bash", os.path.join(REPO, "scripts", "demo.sh"), "--direct", "--compose", "driver"],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+    assert res.returncode == 2 and "--compose is for the node graph, not --direct" in res.stderr, res.stderr
+    assert not os.listdir(tmp_path)
