@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Start a scenario's node graph, one process per node, and stop it cleanly.
+# Start a scenario's node graph, one process per node (or composed: --compose), and stop it cleanly.
 #   scripts/launch_graph.sh SCENARIO [--out DIR] [--set key=value ...] [--timing lockstep|realtime] [--no-record]
 #                           [--use-sim-time] [--namespace /cell1] [--compose none|controllers|driver]
 # Uses `ros2 run` where the ros2 CLI exists, else the same installed executables
@@ -21,7 +21,8 @@
 # --compose puts nodes in one process (coord_bringup's `compose`, one executor):
 # `controllers` the coordinator and the arm modules (what runs beside a real driver),
 # `driver` the arm modules in the bridge's process (as ros2_control's controllers run in
-# its controller manager). A composed process that dies takes its nodes with it.
+# its controller manager). A composed process that dies takes its nodes with it: an arm
+# module's death alone, as above, needs one process per node.
 # Exit codes: 0 the run passed its verdict; 1 a verdict bound was exceeded; 2 a
 # malformed scenario or command line (nothing started); 3 the run failed (a node died
 # or did not start, or no report was written); 130/143 interrupted (SIGINT/SIGTERM).

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND, ArmModuleCore, InputError
+from coord_arm_module.arm_module import HOLD_BEFORE_FIRST_COMMAND, STALE, ArmModuleCore, GroupNotice, InputError
 from coord_common.cell import initial_joint_positions
 
 DT = 1_000_000
@@ -114,6 +114,23 @@ def test_realtime_first_state_waits_for_the_first_command(transport):
         assert late.on_joint_state(k * DT, q, v) is None  # within 10 ms of the first state
     res = late.on_joint_state(11 * DT, q, v)
     assert res.mode == "hold" and res.reason == HOLD_BEFORE_FIRST_COMMAND and late.pending is None
+
+
+def test_realtime_first_command_answers_a_waiting_state_by_the_realtime_rules(transport):
+    """The waiting state is answered as a state would be: not with a command older than
+    stale_after_s, and not at all (the joint hold, no F_s) once dropped as lost."""
+    q, v = np.full(7, 0.1), np.zeros(7)
+    stale = ArmModuleCore(transport, "left", lockstep=False, stale_after_s=0.005)
+    for k in range(5, 10):
+        assert stale.on_joint_state(k * DT, q, v) is None
+    res = stale.on_command(2 * DT, np.zeros(6), np.ones(6))  # 7 ms older than the waiting state
+    assert res.mode in ("hold", "grasp_hold") and res.reason == STALE and stale.pending is None
+
+    dropped = ArmModuleCore(transport, "left", lockstep=False, stale_after_s=0.01)
+    assert dropped.on_joint_state(0, q, v) is None
+    dropped.on_group(GroupNotice(0, "lost", False, "lost: its stamps stopped"))
+    res = dropped.on_joint_state(DT, q, v)  # dropped: no waiting for a share that is the others' now
+    assert res.mode == "hold" and res.reason == HOLD_BEFORE_FIRST_COMMAND and dropped.pending is None
 
 
 def test_one_future_stamp_never_becomes_the_reference(core):

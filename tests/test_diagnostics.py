@@ -90,6 +90,18 @@ def test_bridge_levels(transport):
     assert "3 steps taken without" in h.message and "watchdog tripped 1" in h.message and "rejected 1" in h.message
 
 
+def test_bridge_error_for_an_arm_held_without_ever_commanding(transport):
+    """The realtime start wait ran out with an arm silent: it is held, and says so."""
+    driver = DriverStandIn(transport, watchdog_steps=5)
+    counters = {"steps": 10, "done": False, "missed_steps": 0, "saturated_steps": 0, "nonfinite_commands": 0}
+    q, v = initial_joint_positions(transport, "left"), np.zeros(7)
+    driver.on_command("right", np.zeros(7), 0)
+    driver.torque("right", 0, q, v)
+    driver.torque("left", 0, q, v)  # no command from left at all
+    h = bridge_health(counters, driver, {}, True, 100, "realtime")
+    assert h.level == ERROR and "left held: no command from it yet" in h.message, h.message
+
+
 def test_coordinator_and_group_levels():
     scn = load_scenario(scenario_path("hinged_fold"))
     core = CoordinatorCore(scn)

@@ -30,9 +30,10 @@ def test_the_bridge_gives_up_waiting_before_the_other_nodes_give_up_on_the_bridg
     the coordinator and the arm modules exit when it has been silent for driver_lost_s. A
     wait limit at or past that made every node exit when one arm module was killed."""
     t = tables()
-    wait = t["sim_bridge"]["lockstep_wait_limit_s"].default
-    for node in ("coordinator", "arm_module"):
-        assert wait < t[node]["driver_lost_s"].default - 0.5, (node, wait)
+    for wait_key in ("lockstep_wait_limit_s", "realtime_start_wait_s"):  # realtime: at rest before the first commands
+        wait = t["sim_bridge"][wait_key].default
+        for node in ("coordinator", "arm_module"):
+            assert wait < t[node]["driver_lost_s"].default - 0.5, (node, wait_key, wait)
 
 
 def test_docs_parameter_tables_are_generated_from_the_declarations():

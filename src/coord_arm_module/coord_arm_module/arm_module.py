@@ -192,6 +192,10 @@ class ArmModuleCore:
         if self.pending is not None and (self.wanted_ns <= stamp_ns or not self.lockstep):
             ns, q, v = self.pending
             self.pending = None
+            if not self.lockstep and self.dropped:  # realtime: the rules of _on_joint_state
+                return self._out(self._coordinator_silent(q, v, DROPPED))
+            if not self.lockstep and ns - stamp_ns > self.stale_ns:
+                return self._out(self._coordinator_silent(q, v, STALE))
             return self._out(self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns))
         return None
 
@@ -236,7 +240,7 @@ class ArmModuleCore:
             # Before the first command the state waits for it, for up to stale_after_s (a newer
             # state takes its place): a hold sent meanwhile carries no load, it would be the
             # driver's first torque, and the switch to the commanded one a slew-limited step.
-            if stamp_ns - self.origin_ns <= self.stale_ns:
+            if not self.dropped and stamp_ns - self.origin_ns <= self.stale_ns:
                 self.pending = (stamp_ns, q, v)
                 return None
             self.pending = None

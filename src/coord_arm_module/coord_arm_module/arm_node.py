@@ -190,6 +190,7 @@ class ArmModuleNode(Node):
             return
         if (
             self.timeout > 0
+            and self.core.lockstep  # realtime waits only for a first command, within stale_after_s
             and self.core.pending is not None
             and self._pending_since
             and now - self._pending_since > self.timeout

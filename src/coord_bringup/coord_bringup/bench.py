@@ -18,9 +18,6 @@ prints a table. Not part of the test suite: it measures this machine.
 5. Scaling: 2, 3 and 4 arms (two_arm_transport, three_arm_ring, four_arm_ring).
 6. Multi-rate: coordinator.period_steps 1, 2, 4 at dt = 1 ms in realtime, one process
    per node and `controllers` composed.
-8. Driver profiles (issue 13; `--only drivers`): two_arm_transport in realtime at dt =
-   1 ms behind `driver_profile` ideal, franka (1 kHz) and ur (500 Hz), one process per
-   node and `controllers` composed: RMS and max error, saturation, RMS against ideal's.
 7. Faults under load (issue 15; not in the default set, `--only flood,cpu_hog`), on
    two_arm_transport in lockstep after a quiet run of it:
    - `flood`: a flooder process (coord_bringup.flood) publishes bad messages
@@ -31,6 +28,9 @@ prints a table. Not part of the test suite: it measures this machine.
    - `cpu_hog`: `--hogs` busy-loop processes run beside the graph: its recorded time
      series (every topic of the bag but /diagnostics) against the quiet run's, bit for
      bit (coord_eval.series): the number of differing samples and the largest difference.
+8. Driver profiles (issue 13; `--only drivers`): two_arm_transport in realtime at dt =
+   1 ms behind `driver_profile` ideal, franka (1 kHz) and ur (500 Hz), one process per
+   node and `controllers` composed: RMS and max error, saturation, RMS against ideal's.
 
     python -m coord_bringup.bench [--duration 4.0] [--out out/bench] [--only floor,lockstep,...]
     python -m coord_bringup.bench --only flood,cpu_hog [--flood-rates 10000,1000] [--hogs 2]

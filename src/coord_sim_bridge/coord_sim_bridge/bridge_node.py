@@ -105,7 +105,8 @@ PARAMETERS = NodeParameters(
             2.0,
             "realtime: the longest wall time the cell stays at rest after its first state, until every arm "
             "has sent a command (a robot on its brakes before its controller runs); then it starts, "
-            "holding an arm that has none",
+            "holding an arm that has none. It publishes nothing meanwhile: keep it below the other nodes' "
+            "driver_lost_s (3 s)",
             positive,
         ),
         Param(

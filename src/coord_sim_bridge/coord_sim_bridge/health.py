@@ -52,7 +52,9 @@ def bridge_health(
     if counters.get("nonfinite_commands"):
         h.warn(f"{counters['nonfinite_commands']} non-finite torques refused")
     for arm, d in driver.arms.items():
-        if d.holding and d.watchdog_trips:
+        if d.command is None and d.held_steps:
+            h.error(f"{arm} held: no command from it yet")
+        elif d.holding and d.watchdog_trips:
             h.error(f"{arm} held: its commands stopped (watchdog {d.watchdog_steps} steps)")
         elif d.watchdog_trips:
             h.warn(f"{arm}: watchdog tripped {d.watchdog_trips} times, {d.held_steps} steps held")
