@@ -4,6 +4,7 @@ series as one process per node)."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 
@@ -76,3 +77,27 @@ def test_the_demo_passes_compose_to_the_graph_and_refuses_it_with_direct(tmp_pat
     )
     assert res.returncode == 2 and "--compose is for the node graph, not --direct" in res.stderr, res.stderr
     assert not os.listdir(tmp_path)
+
+
+@pytest.mark.slow
+def test_the_controllers_composed_beside_the_bridge_run_in_realtime(tmp_path):
+    """The graph to run beside a real driver: the coordinator and the arm modules in one
+    process, the bridge in realtime at a UR's rate. It runs, answers every arm from the
+    first state on (no hold), and the report has each arm's command ages (their bounds
+    are the benchmark's)."""
+    out = tmp_path / "rt"
+    res = subprocess.run(
+        ["bash", os.path.join(REPO, "scripts", "launch_graph.sh"), "two_arm_transport", "--out", str(out),
+         "--timing", "realtime", "--compose", "controllers", "--set", "dt=0.002", "--set", "duration=1.0"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "2 processes" in res.stderr and "composed: controllers" in res.stderr
+    r = json.loads((out / "report.json").read_text())
+    assert r["steps"] == 500 and r["rms_position_error_m"] < 2e-4, r["rms_position_error_m"]
+    ages = r["command_age_steps"]
+    assert set(ages) == {"left", "right"}
+    for a in ages.values():  # no hold at the start (one mid-run would come with a watchdog trip)
+        assert a["held_steps"] == 0 or a["watchdog_trips"] > 0, a
+        assert a["steps_commanded"] == 500 - a["held_steps"] and a["age_p50"] >= 1, a
+    assert (out / "logs" / "controllers.log").exists() and not (out / "logs" / "coordinator.log").exists()
