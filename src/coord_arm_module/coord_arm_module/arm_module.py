@@ -192,10 +192,8 @@ class ArmModuleCore:
         if self.pending is not None and (self.wanted_ns <= stamp_ns or not self.lockstep):
             ns, q, v = self.pending
             self.pending = None
-            if not self.lockstep and self.dropped:  # realtime: the rules of _on_joint_state
-                return self._out(self._coordinator_silent(q, v, DROPPED))
-            if not self.lockstep and ns - stamp_ns > self.stale_ns:
-                return self._out(self._coordinator_silent(q, v, STALE))
+            if not self.lockstep:  # the first command, for the state waiting for it
+                return self._out(self._realtime_answer(ns, q, v, stamp_ns))
             return self._out(self._compute(ns, q, v, self.commands[stamp_ns], stamp_ns))
         return None
 
@@ -245,11 +243,16 @@ class ArmModuleCore:
                 return None
             self.pending = None
             return self._hold(q, v, HOLD_BEFORE_FIRST_COMMAND)
+        return self._realtime_answer(stamp_ns, q, v, newest)
+
+    def _realtime_answer(self, stamp_ns: int, q: np.ndarray, v: np.ndarray, cmd_ns: int) -> StepResult:
+        """Realtime: the state answered with the command stamped cmd_ns, unless the arm was
+        dropped or the command is older than stale_after_s."""
         if self.dropped:  # a command from before the drop: its F_s is the others' now
             return self._coordinator_silent(q, v, DROPPED)
-        if stamp_ns - newest > self.stale_ns:
+        if stamp_ns - cmd_ns > self.stale_ns:
             return self._coordinator_silent(q, v, STALE)
-        return self._compute(stamp_ns, q, v, self.commands[newest], newest)
+        return self._compute(stamp_ns, q, v, self.commands[cmd_ns], cmd_ns)
 
     def wanted_stamp(self, stamp_ns: int) -> int:
         """Lockstep: the stamp of the command this state is answered with. The first

@@ -22,12 +22,14 @@ from functools import partial
 from rclpy.task import Future
 
 USAGE = __doc__
+NODES = "sim_bridge, coordinator, sequencer, arm_module_<arm>"
 
 
 def node_factories(names: list[str]) -> list[tuple[str, Callable]]:
-    """A builder for each named node; ValueError for a name that is none of the graph's."""
+    """A builder for each named node (called with the Node's keyword arguments); ValueError
+    for a name that is none of the graph's. The in-process runner builds its nodes so too."""
     if not names:
-        raise ValueError("no node named (sim_bridge, coordinator, sequencer, arm_module_<arm>)")
+        raise ValueError(f"no node named ({NODES})")
     if len(set(names)) != len(names):
         raise ValueError(f"a node named twice: {' '.join(names)}")
     out = []
@@ -49,9 +51,7 @@ def node_factories(names: list[str]) -> list[tuple[str, Callable]]:
 
             out.append((name, partial(ArmModuleNode, name)))
         else:
-            raise ValueError(
-                f"{name!r} is not a node of the graph (sim_bridge, coordinator, sequencer, arm_module_<arm>)"
-            )
+            raise ValueError(f"{name!r} is not a node of the graph ({NODES})")
     return out
 
 

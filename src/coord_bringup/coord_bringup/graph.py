@@ -149,12 +149,9 @@ def run_in_process(
     import rclpy
     from rclpy.parameter import Parameter
 
-    from coord_arm_module.arm_node import ArmModuleNode
-    from coord_bringup.sequencer_node import SequencerNode
-    from coord_coordinator.coordinator_node import CoordinatorNode
+    from coord_bringup.compose import node_factories
     from coord_eval.evaluate import RECORDING, evaluate_run
     from coord_ros.node_main import make_executor
-    from coord_sim_bridge.bridge_node import SimBridgeNode
 
     params = node_parameters(scenario_file, overrides, out_dir, timing, record, sim_time)
     for key, more in (extra or {}).items():
@@ -174,15 +171,12 @@ def run_in_process(
         kw = {"context": context}
         if probes is not None:
             extra_nodes = list(probes(context))
-        if "coordinator" not in external:
-            nodes["coordinator"] = CoordinatorNode(parameter_overrides=overrides_of("coordinator"), **kw)
-        for key in params:
-            name = key.rsplit("/", 1)[-1]
-            if name.startswith("arm_module_") and name not in external:
-                nodes[name] = ArmModuleNode(name, parameter_overrides=overrides_of(name), **kw)
-        if "/**/sequencer" in params and "sequencer" not in external:
-            nodes["sequencer"] = SequencerNode(parameter_overrides=overrides_of("sequencer"), **kw)
-        bridge = nodes["sim_bridge"] = SimBridgeNode(parameter_overrides=overrides_of("sim_bridge"), **kw)
+        # The nodes of the params file (coordinator, arm modules, sequencer), the bridge last.
+        names = [key[len("/**/") :] for key in params if key.startswith("/**/")]
+        names = [n for n in names if n != "sim_bridge" and n not in external] + ["sim_bridge"]
+        for name, build in node_factories(names):
+            nodes[name] = build(parameter_overrides=overrides_of(name), **kw)
+        bridge = nodes["sim_bridge"]
         executor = make_executor(context)
         for n in [*extra_nodes, *nodes.values()]:
             executor.add_node(n)
