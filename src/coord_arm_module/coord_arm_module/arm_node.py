@@ -5,7 +5,7 @@ names it in the scenario). On each <arm>/joint_states it publishes
 <arm>/contact_state, then the effort command from the coordinator's
 <arm>/command (psi and F_s in one message). Parameters: docs/interfaces.md.
 
-It watches the coordinator's liveliness on <arm>/command (coord_ros.command_liveliness):
+It watches the coordinator's liveliness on coordinator/group (coord_ros.coordinator_liveliness):
 in lockstep it waits for the coordinator's output as long as the coordinator is
 alive, and holds the grasp once it is lost (docs/safety.md). On <arm>/path_time
 (latched) it says where along the path it holds, so that a coordinator started anew
@@ -29,7 +29,7 @@ from coord_arm_module.health import arm_module_health
 from coord_common.cell import initial_joint_positions
 from coord_common.modes import GRASP_HOLD, HOLD, PATH_COMMANDED, PATH_HELD, PATH_IDLE
 from coord_ros.cdr import CdrError, Float64ArrayEncoder, JointStateDecoder
-from coord_ros.command_liveliness import PublisherLiveliness
+from coord_ros.coordinator_liveliness import COORDINATOR_WATCHED_TOPIC, PublisherLiveliness
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -138,7 +138,7 @@ class ArmModuleNode(Node):
         self._command_speakers = TopicSpeakers(self, self.command_sub)
         # Is the coordinator alive (lockstep waits for it while it is)?
         self.coordinator = PublisherLiveliness(
-            self, JointState, topic(a, "command"), self._on_coordinator_lost, self._on_coordinator_alive
+            self, DiagnosticArray, COORDINATOR_WATCHED_TOPIC, self._on_coordinator_lost, self._on_coordinator_alive
         )
         self._js_decoder, self._command_decoder = JointStateDecoder(), JointStateDecoder()
         self._js_topic, self._command_in_topic = f"{a}/joint_states", f"{a}/command"  # as rejections name them

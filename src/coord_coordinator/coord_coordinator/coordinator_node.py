@@ -36,7 +36,7 @@ from coord_common.stamps import StepClock, seconds
 from coord_coordinator.coordinator import CoordinatorCore
 from coord_coordinator.health import coordinator_health, group_levels
 from coord_ros.cdr import JointStateDecoder, JointStateEncoder
-from coord_ros.command_liveliness import COMMAND_PUB_QOS, publisher_in_this_participant
+from coord_ros.coordinator_liveliness import GROUP_PUB_QOS, publisher_in_this_participant
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -170,7 +170,7 @@ class CoordinatorNode(Node):
         self._command = command_encoder()
         self._contact_decoder = {}
         for a in self.names:
-            self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), COMMAND_PUB_QOS)
+            self.command_pub[a] = self.create_publisher(JointState, topic(a, "command"), CONTROL_QOS)
             self._contact_decoder[a] = JointStateDecoder()
         # Who may speak (docs/safety.md): each arm's own module, one gripper per arm.
         self._speakers: dict[str, TopicSpeakers] = {}
@@ -205,7 +205,8 @@ class CoordinatorNode(Node):
                 TimeReference, topic(a, "path_time"), lambda m, a=a: self._on_path_time(a, m), LATCHED_QOS
             )
             self._speakers[topic(a, "path_time")] = TopicSpeakers(self, sub, owner=module, strict=True)
-        self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", STATE_QOS)
+        # Its liveliness is how the arm modules know the coordinator lives (coord_ros.coordinator_liveliness).
+        self.group_pub = self.create_publisher(DiagnosticArray, "coordinator/group", GROUP_PUB_QOS)
         self._group_version = -1
         self._publish_group()
         self._dropped = 0  # contact states the step grouping left behind, logged so far

@@ -1,13 +1,17 @@
-"""Is the coordinator alive? DDS liveliness on its command topic (`<arm>/command`).
+"""Is the coordinator alive? DDS liveliness of its `coordinator/group` publisher.
 
-The coordinator's command publishers offer AUTOMATIC liveliness with a lease of
-`COMMAND_LEASE_S` (COMMAND_PUB_QOS: CONTROL_QOS plus the lease), so a killed
-coordinator process (kill -9: no goodbye) is declared not alive one lease after its
-last assertion. An arm module watches it with a second, data-less subscription on
-the same topic that requests a finite lease (a subscription with the default QoS,
-infinite lease, gets no liveliness events); its data subscription keeps the
-control path's QoS, so a publisher without a lease (the CLI's default) still
-matches it and is still checked and reported (docs/safety.md).
+The coordinator's `coordinator/group` publisher (latched membership, written only when
+the group changes) offers AUTOMATIC liveliness with a lease of `COORDINATOR_LEASE_S`
+(GROUP_PUB_QOS: STATE_QOS plus the lease). Its DDS participant asserts it whether or
+not it writes, so a killed coordinator process (kill -9: no goodbye) is declared not
+alive one lease after its last assertion. An arm module watches it with a second
+subscription on that topic that requests a finite lease (a subscription with the
+default QoS, infinite lease, gets no liveliness events); its data subscription keeps
+the state topics' QoS, so a publisher without a lease (the CLI's default) still matches
+it and is still checked and reported (docs/safety.md). The watched topic carries no
+data per step: before, the watcher was on `<arm>/command`, and took every command a
+second time (rclpy on Jazzy has no content filter to drop it), an executor event per
+arm and step on the control path.
 
 Besides the events, `poll()` notices the publisher leaving the graph (a node that
 exits cleanly, or is destroyed in-process).
@@ -15,11 +19,10 @@ exits cleanly, or is destroyed in-process).
 Inside one process (the in-process runner: every node in one context, one DDS
 participant) the events do not mean what they mean between processes: seen here
 (rmw_fastrtps_cpp, Jazzy), a publisher of the same participant that is alive but has
-not written for a lease (a coordinator waiting for a dead arm's state) is reported
-"not alive". So a loss reported while a publisher of our own participant is on the
-topic (its endpoint GID starts with the same 12-byte participant prefix) is ignored;
-there the graph (`poll()`) tells a node that is gone, and a process cannot be killed
-without us.
+not written for a lease is reported "not alive". So a loss reported while a publisher
+of our own participant is on the topic (its endpoint GID starts with the same 12-byte
+participant prefix) is ignored; there the graph (`poll()`) tells a node that is gone,
+and a process cannot be killed without us.
 """
 
 from __future__ import annotations
@@ -30,22 +33,23 @@ from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from coord_ros.ros_io import CONTROL_QOS
+from coord_ros.ros_io import STATE_QOS
 
-COMMAND_LEASE_S = 0.3  # the publisher's lease: a dead coordinator is seen about this long after its last assertion
+COORDINATOR_LEASE_S = 0.3  # the publisher's lease: a dead coordinator is seen about this long after its last assertion
 WATCH_LEASE_S = 0.5  # the watcher's requested lease: must be >= the publisher's, or the two never match
+COORDINATOR_WATCHED_TOPIC = "coordinator/group"
 
-# The coordinator's <arm>/command publishers.
-COMMAND_PUB_QOS = QoSProfile(
-    history=CONTROL_QOS.history,
-    depth=CONTROL_QOS.depth,
-    reliability=CONTROL_QOS.reliability,
-    durability=CONTROL_QOS.durability,
+# The coordinator's coordinator/group publisher.
+GROUP_PUB_QOS = QoSProfile(
+    history=STATE_QOS.history,
+    depth=STATE_QOS.depth,
+    reliability=STATE_QOS.reliability,
+    durability=STATE_QOS.durability,
     liveliness=LivelinessPolicy.AUTOMATIC,
-    liveliness_lease_duration=Duration(seconds=COMMAND_LEASE_S),
+    liveliness_lease_duration=Duration(seconds=COORDINATOR_LEASE_S),
 )
-# The arm module's watcher: best effort and depth 1 (it drops what it gets), a finite lease.
-COMMAND_WATCH_QOS = QoSProfile(
+# The arm module's watcher: best effort, volatile, depth 1 (it drops what it gets), a finite lease.
+COORDINATOR_WATCH_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
     reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -71,7 +75,7 @@ class PublisherLiveliness:
             msg_type,
             topic,
             lambda _: None,
-            COMMAND_WATCH_QOS,
+            COORDINATOR_WATCH_QOS,
             raw=True,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_liveliness),
         )
