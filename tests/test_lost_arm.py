@@ -371,6 +371,7 @@ def test_the_node_hears_a_lost_publisher_and_exits_when_the_driver_stops(ros):
     _spin(ex, lambda: contact.get_subscription_count() > 0, 5.0)
     contact.publish(msg)  # alive from its first message on (Fast DDS, seen here)
     assert _spin(ex, lambda: coord.core.alive["left"], 5.0)
+    assert coord._clock_sub is None  # /clock is taken only once the contact states stop
     peer.destroy_publisher(contact)
     assert _spin(ex, lambda: coord.core.alive["left"] is False, 5.0)
     assert "left" in coord.core._gone  # acted on at the next contact state of any arm
@@ -380,7 +381,7 @@ def test_the_node_hears_a_lost_publisher_and_exits_when_the_driver_stops(ros):
         msg.clock.nanosec = k * DT
         clock.publish(msg)
         _spin(ex, lambda: False, 0.02)
-    assert not coord.finished.done()
+    assert not coord.finished.done() and coord._clock_sub is not None
     t0 = time.monotonic()
     assert _spin(ex, coord.finished.done, 5.0)
     assert 0.4 < time.monotonic() - t0 < 1.5

@@ -79,6 +79,7 @@ from coord_ros.ros_io import (
 
 LOST_AFTER_STEPS = {"lockstep": 5, "realtime": 250}  # lost_after_steps = -1, by timing
 STALL_AFTER_S = 0.02  # stall_after_steps = -1 in realtime: the steps in this (the arm modules' stale_after_s is 0.05)
+CLOCK_WATCH_AFTER_S = 0.5  # contact states silent this long: /clock is subscribed, the driver may still run
 
 PARAMETERS = NodeParameters(
     node="coordinator",
@@ -266,7 +267,11 @@ class CoordinatorNode(Node):
         # The driver: its /clock (the bridge's, a cell's), or the contact states its joint states cause.
         self.finished = Future()  # done when the driver is lost: the node's main returns
         self.driver = DriverWatch(p.driver_lost_s)
-        self.create_subscription(Clock, "/clock", self._on_clock, NEWEST_QOS, raw=True)
+        # /clock only once the contact states have stopped (every arm module gone, the driver
+        # perhaps not): subscribed from the start it cost an executor event per step.
+        self._clock_sub = None
+        lost_s = p.driver_lost_s
+        self._clock_watch_after_s = min(CLOCK_WATCH_AFTER_S, lost_s / 4) if lost_s else CLOCK_WATCH_AFTER_S
         self.create_timer(0.1, self._watch_driver, clock=steady_clock())
         self.get_logger().info(f"{scn.name}: coordinating {', '.join(self.names)} (state from {source})")
 
@@ -295,6 +300,8 @@ class CoordinatorNode(Node):
         if self.finished.done():
             return
         silent = self.driver.silence()
+        if self._clock_sub is None and silent > self._clock_watch_after_s:
+            self._clock_sub = self.create_subscription(Clock, "/clock", self._on_clock, NEWEST_QOS, raw=True)
         if self.driver.lost():
             self.get_logger().error(
                 f"driver lost: no /clock and no contact state for {silent:.1f} s (driver_lost_s "
