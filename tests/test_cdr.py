@@ -147,3 +147,30 @@ def test_the_clock_bytes_are_rclpys(ns):
     msg = deserialize_message(encode_clock(ns), Clock)
     assert msg.clock.sec * 1_000_000_000 + msg.clock.nanosec == ns
     assert encode_clock(ns) == serialize_message(msg)
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamps, text, text, st.integers(min_value=0, max_value=2**32 - 1))
+def test_the_truth_encoders_give_rclpys_messages(ns, frame, child, seed):
+    """The bridge's recorded truth (WrenchStamped, Odometry) as bytes: rclpy reads back
+    every field, from as many bytes as its own (its padding bytes are not set: the bytes
+    themselves differ there)."""
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+
+    from coord_ros.cdr import ODOMETRY_COVARIANCE, odometry_encoder, wrench_stamped_encoder
+
+    x = np.random.default_rng(seed).normal(size=13) * 10.0
+    w = deserialize_message(wrench_stamped_encoder(frame).encode(ns, x[:6].tolist()), WrenchStamped)
+    assert w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec == ns and w.header.frame_id == frame
+    f, t = w.wrench.force, w.wrench.torque
+    assert [f.x, f.y, f.z, t.x, t.y, t.z] == x[:6].tolist()
+    assert len(wrench_stamped_encoder(frame).encode(ns, x[:6].tolist())) == len(serialize_message(w))
+    values = [*x[:7], *ODOMETRY_COVARIANCE, *x[7:13], *ODOMETRY_COVARIANCE]
+    o = deserialize_message(odometry_encoder(frame, child).encode(ns, values), Odometry)
+    assert o.header.stamp.sec * 1_000_000_000 + o.header.stamp.nanosec == ns
+    assert (o.header.frame_id, o.child_frame_id) == (frame, child)
+    pp, q, v = o.pose.pose.position, o.pose.pose.orientation, o.twist.twist
+    assert [pp.x, pp.y, pp.z, q.x, q.y, q.z, q.w] == x[:7].tolist()
+    assert [v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z] == x[7:13].tolist()
+    assert len(odometry_encoder(frame, child).encode(ns, values)) == len(serialize_message(o))

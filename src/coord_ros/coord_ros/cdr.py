@@ -258,6 +258,46 @@ class JointStateDecoder:
             self._key = None
 
 
+# ---------------------------------------------------- stamped messages of fixed strings and doubles
+class StampedDoublesEncoder:
+    """A message laid out as a header (stamp, frame_id), more fixed strings, then only
+    float64 fields (no sequences): geometry_msgs/WrenchStamped (6 doubles after the
+    frame), nav_msgs/Odometry (child_frame_id, then pose, its covariance, twist and its
+    covariance: 85 doubles). The strings are encoded once; each message is one
+    struct.pack of the stamp and the doubles. The bridge records its truth with these
+    (rclpy's serialization of a message object: 9-16 µs here, plus filling it)."""
+
+    def __init__(self, frame_id: str, n_doubles: int, *strings: str):
+        w = _Writer()
+        w.stamp(0)
+        w.string(frame_id)
+        for x in strings:
+            w.string(x)
+        self._middle = b"".join(w.parts)[12:]  # the strings, after encapsulation and stamp
+        n = w.n
+        pad = _pad(n, 8) if n_doubles else 0
+        self._tail = struct.Struct("<" + "x" * pad + f"{n_doubles}d" + "x" * _pad(n + pad + 8 * n_doubles, 4))
+        self.n_doubles = n_doubles
+
+    def encode(self, stamp_ns: int, values) -> bytes:
+        stamp = _STAMP.pack(*divmod(int(stamp_ns), 1_000_000_000))
+        return b"".join((_HEADER, stamp, self._middle, self._tail.pack(*values)))
+
+
+def wrench_stamped_encoder(frame_id: str) -> StampedDoublesEncoder:
+    """geometry_msgs/WrenchStamped: values are force x y z, torque x y z."""
+    return StampedDoublesEncoder(frame_id, 6)
+
+
+ODOMETRY_COVARIANCE = (0.0,) * 36
+
+
+def odometry_encoder(frame_id: str, child_frame_id: str) -> StampedDoublesEncoder:
+    """nav_msgs/Odometry: values are position (3), orientation x y z w, pose covariance
+    (36), linear (3) and angular (3) velocity, twist covariance (36)."""
+    return StampedDoublesEncoder(frame_id, 85, child_frame_id)
+
+
 # ---------------------------------------------------------------- rosgraph_msgs/Clock
 def encode_clock(ns: int) -> bytes:
     """A rosgraph_msgs/Clock at `ns` (builtin_interfaces/Time: int32 sec, uint32 nanosec)."""

@@ -190,17 +190,6 @@ def msg_to_vec6(lin_msg, ang_msg) -> np.ndarray:
     return np.array([lin_msg.x, lin_msg.y, lin_msg.z, ang_msg.x, ang_msg.y, ang_msg.z])
 
 
-def odom_fill(msg, ns: int, child: str, X: pin.SE3, twist: np.ndarray) -> None:
-    """nav_msgs/Odometry: pose of `child` in world, twist at its origin. We use
-    world-aligned axes for the twist (stated in docs/interfaces.md) since that
-    is what the control law consumes."""
-    set_stamp(msg.header.stamp, ns)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = child
-    pose_to_msg(X, msg.pose.pose)
-    vec6_to_msg(twist, msg.twist.twist.linear, msg.twist.twist.angular)
-
-
 def group_to_msg(msg, ns: int, status: dict[str, dict], levels: dict[str, int] | None = None) -> None:
     """/coordinator/group as diagnostic_msgs/DiagnosticArray: the stamp is the first
     step the membership applies to; one status per arm, `message` its status

@@ -30,9 +30,17 @@ from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
 from coord_common.input_checks import torque_plausible
-from coord_common.se3 import all_finite
+from coord_common.se3 import all_finite, pose_to_wire
 from coord_common.stamps import StepClock
-from coord_ros.cdr import CdrError, Float64ArrayDecoder, JointStateEncoder, encode_clock
+from coord_ros.cdr import (
+    ODOMETRY_COVARIANCE,
+    CdrError,
+    Float64ArrayDecoder,
+    JointStateEncoder,
+    encode_clock,
+    odometry_encoder,
+    wrench_stamped_encoder,
+)
 from coord_ros.diagnostics import DIAGNOSTIC_PERIOD, NodeDiagnostics
 from coord_ros.params import (
     OVERRIDES,
@@ -56,7 +64,6 @@ from coord_ros.ros_io import (
     WORLD_FRAME,
     control_sub_qos,
     junction_wrench_topic,
-    odom_fill,
     set_stamp,
     topic,
     vec6_to_msg,
@@ -265,9 +272,8 @@ class SimBridgeNode(Node):
             rec.record(self._rec_grasp[a], Bool(data=self.cell.is_attached(a)), 0)
         # /tf and the URDFs, for a 3D replay of the bag (recorded only, decimated).
         self.scene = SceneRecording(rec, scn, self.cell, int(round(p.tf_period_s / scn.dt)))
-        self._odom = Odometry()
-        self._wrench = WrenchStamped()
-        self._wrench.header.frame_id = WORLD_FRAME
+        self._odom_cdr = odometry_encoder(WORLD_FRAME, "object")  # the truth as CDR bytes: no message objects per step
+        self._wrench_cdr = wrench_stamped_encoder(WORLD_FRAME)
 
         self.missed_steps = 0
         self._waiting_step = -1
@@ -462,11 +468,12 @@ class SimBridgeNode(Node):
                     self.junction_pub[j].publish(msg)
         rec.record_raw(self._rec_clock, clock, ns)
         X, tw = self.cell.object_state()
-        odom_fill(self._odom, ns, "object", X, tw)
-        set_stamp(self._wrench.header.stamp, ns)
-        rec.record(self._rec_odom, self._odom)
+        t, q = pose_to_wire(X)
+        cov = ODOMETRY_COVARIANCE
+        odom = self._odom_cdr.encode(ns, [*t.tolist(), *q.tolist(), *cov, *tw.tolist(), *cov])
+        rec.record_raw(self._rec_odom, odom, ns)
         if live:
-            self.odom_pub.publish(self._odom)
+            self.odom_pub.publish(odom)
         if self.joints_pub is not None:
             q, v = self.cell.object_joint_state()
             data = self._joints_enc.encode(ns, q, v)
@@ -474,10 +481,10 @@ class SimBridgeNode(Node):
             if live:
                 self.joints_pub.publish(data)
         for a in self.names:
-            vec6_to_msg(self.cell.grasp_wrench(a), self._wrench.wrench.force, self._wrench.wrench.torque)
-            rec.record(self._rec_wrench[a], self._wrench)
+            wrench = self._wrench_cdr.encode(ns, self.cell.grasp_wrench(a).tolist())
+            rec.record_raw(self._rec_wrench[a], wrench, ns)
             if live:
-                self.wrench_pub[a].publish(self._wrench)
+                self.wrench_pub[a].publish(wrench)
         # /tf last: its forward kinematics refreshes PyBullet's cached link frames, and the
         # grasp wrench's moment is read in the frames of the step's solve (the cache before).
         self.scene.step(self.k, ns)

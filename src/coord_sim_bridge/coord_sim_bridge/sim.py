@@ -383,9 +383,11 @@ class PyBulletCell:
         a = self.arms[arm]
         if a["constraint"] is None:
             return np.zeros(6)
-        r = np.asarray(p.getConstraintState(a["constraint"], physicsClientId=self.client))
-        R_frame = (self._link_com_pose(a["body"], a["tool_link"], fresh=False) * a["parent_frame"]).rotation
-        return -np.concatenate([r[:3], R_frame @ r[3:]])
+        f0, f1, f2, m0, m1, m2 = p.getConstraintState(a["constraint"], physicsClientId=self.client)
+        orn = p.getLinkState(a["body"], a["tool_link"], computeForwardKinematics=False, physicsClientId=self.client)[1]
+        R_frame = quat_xyzw_to_matrix(orn) @ a["parent_frame"].rotation  # the last step's frames
+        m = R_frame @ np.array([m0, m1, m2])
+        return np.array([-f0, -f1, -f2, -m[0], -m[1], -m[2]])
 
     # ------------------------------------------------------------------ stepping
     def apply_torques(self, arm: str, tau: np.ndarray) -> bool:
