@@ -45,3 +45,21 @@ def test_a_callback_that_raises_ends_the_node_with_a_fatal_line(capfd):
     assert code == 1
     assert "[FATAL]" in last and "[fails_while_running]" in last
     assert "failed while running: RuntimeError: the law gave a non-finite torque" in last
+
+
+def test_the_gc_pauses_are_counted_per_generation():
+    """The benchmark's per-process stats (COORD_STATS_DIR) count the collector's pauses."""
+    import gc
+
+    from coord_ros.node_main import GcPauses
+
+    pauses = GcPauses()
+    gc.callbacks.append(pauses)
+    try:
+        gc.collect(0)
+        gc.collect(2)
+    finally:
+        gc.callbacks.remove(pauses)
+    s = pauses.summary()
+    assert s["count"][0] >= 1 and s["count"][2] >= 1
+    assert s["total_s"][2] >= s["max_s"][2] > 0.0

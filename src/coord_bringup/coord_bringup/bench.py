@@ -127,11 +127,12 @@ def graph(
         with open(sim_file) as f:
             sim = json.load(f)
     steps = sim["steps"]
-    cpu, loop, main = {}, {}, {}
+    cpu, loop, main, gc_pauses = {}, {}, {}, {}
     for f in os.listdir(stats):
         with open(os.path.join(stats, f)) as fh:
             s = json.load(fh)
         cpu[s["node"]] = 1e6 * s["cpu_s"] / max(steps, 1)
+        gc_pauses[s["node"]] = s.get("gc_pauses")
         if s.get("cpu_startup_s") is not None:  # the node's CPU once built (models, simulator, imports excluded)
             loop[s["node"]] = 1e6 * (s["cpu_s"] - s["cpu_startup_s"]) / max(steps, 1)
             main[s["node"]] = 1e6 * (s["cpu_main_thread_s"] - s["cpu_startup_s"]) / max(steps, 1)
@@ -152,6 +153,7 @@ def graph(
         "cpu_us_per_step": cpu,
         "cpu_loop_us_per_step": loop,
         "cpu_main_thread_loop_us_per_step": main,
+        "gc_pauses": gc_pauses,  # per process: collections per generation, their total and longest (s)
     }
     if res.returncode == 3:
         r["failure"] = [ln for ln in (res.stdout + res.stderr).splitlines() if "FAILED" in ln or "[launch]" in ln][-3:]

@@ -8,6 +8,7 @@ start or fails while running: the launch script shows a dead node's last lines."
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import sys
@@ -86,8 +87,11 @@ def spin_nodes(
         # 7.1.6, seen here). With a timeout it does; on the command age it made no
         # difference measured here (2026-12-22, 2 realtime runs each of 3 graphs).
         finished = until(nodes) if until is not None else Future()
-        global _cpu_at_spin
+        global _cpu_at_spin, _gc_pauses
         _cpu_at_spin = time.process_time()  # the nodes are built: the rest is their run
+        if os.environ.get("COORD_STATS_DIR"):
+            _gc_pauses = GcPauses()
+            gc.callbacks.append(_gc_pauses)
         while rclpy.ok() and not finished.done():
             executor.spin_once(timeout_sec=0.1)
         end = time.monotonic() + linger_s  # so that latched results reach late subscribers
@@ -137,6 +141,34 @@ def _fatal(name: str, what: str, exc: BaseException) -> int:
 _cpu_at_spin: float | None = None  # process CPU seconds when the node started spinning
 
 
+class GcPauses:
+    """The cyclic garbage collector's pauses, per generation (count, total and longest,
+    in seconds). A full collection of a node's heap (40,000 objects after the imports) took
+    11 ms here, eleven steps at 1 kHz; the benchmark runs showed none, and young ones of
+    0.1-0.3 ms, a few per run."""
+
+    def __init__(self) -> None:
+        self.count = [0, 0, 0]
+        self.total_s = [0.0, 0.0, 0.0]
+        self.max_s = [0.0, 0.0, 0.0]
+        self._t0 = 0.0
+
+    def __call__(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+            return
+        g, d = info["generation"], time.perf_counter() - self._t0
+        self.count[g] += 1
+        self.total_s[g] += d
+        self.max_s[g] = max(self.max_s[g], d)
+
+    def summary(self) -> dict:
+        return {"count": self.count, "total_s": self.total_s, "max_s": self.max_s}
+
+
+_gc_pauses: GcPauses | None = None
+
+
 def _write_stats(name: str) -> None:
     """With COORD_STATS_DIR set (the benchmark), the process's CPU time at exit, the part
     of it spent before the node spun (imports, models, the simulator: `cpu_startup_s`),
@@ -150,6 +182,7 @@ def _write_stats(name: str) -> None:
         "cpu_startup_s": _cpu_at_spin,
         "cpu_main_thread_s": time.thread_time(),
         "pid": os.getpid(),
+        "gc_pauses": _gc_pauses.summary() if _gc_pauses is not None else None,
     }
     with open(os.path.join(folder, f"{name}.json"), "w") as f:
         json.dump(stats, f)
