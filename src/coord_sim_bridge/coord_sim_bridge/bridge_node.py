@@ -290,6 +290,7 @@ class SimBridgeNode(Node):
         )
         self.cycle_s: list[float] = []
         self._t_pub = 0.0
+        self._sensed = None  # the junction wrenches read for the control path, reused for the truth
         self._wall0 = None
         self.create_timer(0.005, self._poll, clock=steady_clock())  # wall time: it runs before any /clock
         self.get_logger().info(
@@ -428,6 +429,12 @@ class SimBridgeNode(Node):
         return self.timing == "lockstep" or self.emu[arm].due(self.k)
 
     def _publish_state(self) -> None:
+        self._publish_control()
+        self._publish_truth()
+
+    def _publish_control(self) -> None:
+        """State k on the control path: the due arms' joint states (and the junction
+        sensors a measured squeeze waits for)."""
         ns = self.clock.stamp(self.k)
         self.published_step = self.k
         # Joint states first: they start the critical path (arm modules).
@@ -450,7 +457,15 @@ class SimBridgeNode(Node):
                     set_stamp(msg.header.stamp, self.clock_base_ns + ns)  # the drivers' time base, as a sensor's
                     vec6_to_msg(W[r], msg.wrench.force, msg.wrench.torque)
                     self.junction_pub[j].publish(msg)
+        self._sensed = W
         self._t_pub = time.monotonic()
+
+    def _publish_truth(self) -> None:
+        """State k's /clock, and the truth the evaluation needs (recorded; published
+        decimated for live viewers)."""
+        ns = self.clock.stamp(self.k)
+        W, self._sensed = self._sensed, None
+        rec = self.rec
         base = self.clock_base_ns + ns  # /clock: the drivers' time base
         clock = encode_clock(base)  # CDR bytes: no rclpy message per step
         self.clock_pub.publish(clock)
@@ -520,8 +535,8 @@ class SimBridgeNode(Node):
         self._progress()
 
     def _realtime_tick(self) -> None:
-        """Realtime, as a driver's cycle: the torque for the coming step is whatever has
-        arrived (it answers an earlier state), then the current state goes out. A tick
+        """Realtime, as a driver's cycle: the current state goes out, and the torque for
+        the coming step is whatever has arrived (it answers an earlier state). A tick
         is the drivers' common period (`steps_per_tick` steps, each arm at its rate)."""
         if self.done:
             return
@@ -530,9 +545,15 @@ class SimBridgeNode(Node):
             return
         self.cycle_s.append(now - (self._wall0 + self.k * self.scenario.dt))  # how late this tick is
         for _ in range(self.steps_per_tick):
+            # The state first, then the torques: no command can come in between (one
+            # callback), and the arm modules get the state sooner (the actuation took
+            # 100-200 us here).
+            fresh = self.published_step != self.k  # state 0 went out at the start
+            if fresh:
+                self._publish_control()
             self._actuate()
-            if self.published_step != self.k:  # state 0 went out at the start
-                self._publish_state()
+            if fresh:
+                self._publish_truth()
             self.cell.step()
             self.k += 1
             if self.k >= self.n_steps:
