@@ -4,7 +4,8 @@ prints a table. Not part of the test suite: it measures this machine.
 1. The floor: the graph's processes and control topics with the control maths and
    the physics replaced by nothing (coord_bringup.bench_floor), lockstep steps/s.
 2. The graph in lockstep: the core loop alone (no recorder) and the full demo with
-   its report: steps/s, and the ratio to the floor of the same run.
+   its report: steps/s, and the ratio to the floor of the same run (the floor's
+   processes are one per node). With 2 arms also composed: `controllers`, `driver`.
 3. The graph in realtime at dt = 2 ms and 1 ms: achieved step rate, the age of the
    command applied (steps between the state it answers and the step it acts on:
    p50, p99, max, the fraction more than one step old), tracking RMS against lockstep
@@ -325,12 +326,15 @@ def main(argv: list[str] | None = None) -> int:
     if "lockstep" in parts:
         for k in ks:
             scn = os.path.join(scn_dir, f"{SCALING[k]}.yaml")
-            core = graph(scn, [dur], "lockstep", False, os.path.join(tmp, f"lock_core_{k}"))
-            core["ratio_to_floor"] = core["steps_per_s"] / result["floor"][f"{k}_arms"]["steps_per_s"]
-            note("lockstep_core", f"{k}_arms", core)
-            full = graph(scn, [dur], "lockstep", True, os.path.join(tmp, f"lock_full_{k}"))
-            full["ratio_to_floor"] = full["steps_per_s"] / result["floor"][f"{k}_arms"]["steps_per_s"]
-            note("lockstep_full", f"{k}_arms", full)
+            floor_sps = result["floor"][f"{k}_arms"]["steps_per_s"]
+            for compose in COMPOSITIONS if k == 2 else COMPOSITIONS[:1]:
+                tag = "" if compose == "none" else f"_{compose}"
+                core = graph(scn, [dur], "lockstep", False, os.path.join(tmp, f"lock_core_{k}{tag}"), compose=compose)
+                core["ratio_to_floor"] = core["steps_per_s"] / floor_sps
+                note("lockstep_core", f"{k}_arms{tag}", core)
+                full = graph(scn, [dur], "lockstep", True, os.path.join(tmp, f"lock_full_{k}{tag}"), compose=compose)
+                full["ratio_to_floor"] = full["steps_per_s"] / floor_sps
+                note("lockstep_full", f"{k}_arms{tag}", full)
     if "realtime" in parts:
         for k in ks:
             scn = os.path.join(scn_dir, f"{SCALING[k]}.yaml")
