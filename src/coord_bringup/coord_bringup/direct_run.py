@@ -29,6 +29,7 @@ from coord_arm_module.arm_module import ArmModuleCore, GroupNotice, InputError, 
 from coord_bringup.sequence import Sequence
 from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, Scenario
+from coord_common.counts import CYCLE_MAX_S, DurationCounts
 from coord_common.modes import IN_GROUP
 from coord_common.object_model import state_to_world
 from coord_common.scenario_checks import load_checked_scenario
@@ -80,7 +81,7 @@ class DirectGraph:
         self.switches: list[dict] = []
         self._grips: list = []  # gripper calls of the last step, served in this one
         self.missed_steps = 0
-        self.cycle_s: list[float] = []
+        self.cycles = DurationCounts(0.0, CYCLE_MAX_S)
         for a in self.names:
             if scn.arms[a].grasped:
                 self.cell.attach(a)
@@ -208,7 +209,7 @@ class DirectGraph:
             self.driver.on_command(a, self.arms[a].to_driver(res.tau), self.k)  # τ − g(q) to a compensating robot
             q, v, _ = self.cell.joint_state(a)
             self.cell.apply_torques(a, self.driver.torque(a, self.k, q, v)[0])
-        self.cycle_s.append(time.perf_counter() - c0)
+        self.cycles.add(time.perf_counter() - c0)
         self.cell.step()
         self.k += 1
         self._truth(self.k)
@@ -220,7 +221,6 @@ class DirectGraph:
         self.cell.close()
 
     def sim_stats(self, wall_s: float) -> dict:
-        cyc = np.asarray(self.cycle_s) if self.cycle_s else np.zeros(1)
         return {
             "steps": self.k,
             "missed_steps": self.missed_steps,
@@ -229,8 +229,8 @@ class DirectGraph:
             "arm_modules": {a: arm_module_counters(core) for a, core in self.arms.items()},
             **self.cell.actuation_summary(),
             "wall_time_s": wall_s,
-            "cycle_median_us": float(np.median(cyc) * 1e6),
-            "cycle_p99_us": float(np.percentile(cyc, 99) * 1e6),
+            "cycle_median_us": self.cycles.percentile_us(50) or 0.0,
+            "cycle_p99_us": self.cycles.percentile_us(99) or 0.0,
         }
 
 

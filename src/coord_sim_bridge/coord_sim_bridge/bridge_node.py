@@ -18,7 +18,6 @@ import math
 import sys
 import time
 
-import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -29,6 +28,7 @@ from std_msgs.msg import Bool, Float64MultiArray
 from std_srvs.srv import SetBool
 
 from coord_common.cell import initial_joint_positions
+from coord_common.counts import CYCLE_MAX_S, CYCLE_MIN_S, DurationCounts
 from coord_common.input_checks import torque_plausible
 from coord_common.se3 import all_finite, pose_to_wire
 from coord_common.stamps import StepClock
@@ -288,7 +288,7 @@ class SimBridgeNode(Node):
             lambda: self.clock.stamp(max(self.published_step, 0)),
             rec,
         )
-        self.cycle_s: list[float] = []
+        self.cycles = DurationCounts(CYCLE_MIN_S, CYCLE_MAX_S)  # constant memory: a run may last hours
         self._t_pub = 0.0
         self._sensed = None  # the junction wrenches read for the control path, reused for the truth
         self._wall0 = None
@@ -523,7 +523,7 @@ class SimBridgeNode(Node):
     def _step(self) -> None:
         """Lockstep: every arm's command for the published state has come (or timed out)."""
         now = time.monotonic()
-        self.cycle_s.append(now - self._t_pub)
+        self.cycles.add(now - self._t_pub)
         self._actuate()
         self.cell.step()
         self.k += 1
@@ -543,7 +543,7 @@ class SimBridgeNode(Node):
         now = time.monotonic()
         if not self._released and not self._release(now):
             return
-        self.cycle_s.append(now - (self._wall0 + self.k * self.scenario.dt))  # how late this tick is
+        self.cycles.add(now - (self._wall0 + self.k * self.scenario.dt))  # how late this tick is
         for _ in range(self.steps_per_tick):
             # The state first, then the torques: no command can come in between (one
             # callback), and the arm modules get the state sooner (the actuation took
@@ -595,7 +595,6 @@ class SimBridgeNode(Node):
         )
 
     def diagnostics(self) -> dict:
-        cyc = np.asarray(self.cycle_s) if self.cycle_s else np.zeros(1)
         wall = (time.monotonic() - self._wall0) if self._wall0 else 0.0
         return {
             "steps": self.k,
@@ -608,8 +607,8 @@ class SimBridgeNode(Node):
             **self.cell.actuation_summary(),
             "wall_time_s": wall,
             "done": self.done,
-            "cycle_median_us": float(np.median(cyc) * 1e6),
-            "cycle_p99_us": float(np.percentile(cyc, 99) * 1e6),
+            "cycle_median_us": self.cycles.percentile_us(50) or 0.0,
+            "cycle_p99_us": self.cycles.percentile_us(99) or 0.0,
         }
 
     def destroy_node(self):

@@ -30,6 +30,7 @@ import numpy as np
 from coord_common.arm_law import hold_torque
 from coord_common.arm_model import ArmModel
 from coord_common.config import Scenario
+from coord_common.counts import percentile_of_counts
 from coord_common.slew import SlewLimiter
 
 # The hold: firm as a robot's stop on a dead controller (20 rad/s, critically damped; times M). Not
@@ -112,13 +113,16 @@ class DriverStandIn:
         """Per arm: command ages (p50, p99, max, fraction older than one step), holds."""
         out = {}
         for a, d in self.arms.items():
-            ages = np.repeat(np.array(list(d.ages), dtype=float), list(d.ages.values())) if d.ages else np.zeros(0)
+            # From the counts per age: constant work each second however long the run.
+            ages = np.array(sorted(d.ages), dtype=float)
+            counts = np.array([d.ages[int(x)] for x in ages], dtype=np.int64)
+            n = int(counts.sum())
             out[a] = {
-                "steps_commanded": int(ages.size),
-                "age_p50": float(np.percentile(ages, 50)) if ages.size else None,
-                "age_p99": float(np.percentile(ages, 99)) if ages.size else None,
-                "age_max": int(ages.max()) if ages.size else None,
-                "older_than_one_step_fraction": float(np.mean(ages > 1)) if ages.size else None,
+                "steps_commanded": n,
+                "age_p50": percentile_of_counts(ages, counts, 50),
+                "age_p99": percentile_of_counts(ages, counts, 99),
+                "age_max": int(ages[-1]) if n else None,
+                "older_than_one_step_fraction": float(counts[ages > 1].sum() / n) if n else None,
                 "held_steps": d.held_steps,
                 "watchdog_trips": d.watchdog_trips,
                 "holds": [{"from_step": k, "last_command_answered_step": j} for k, j in d.trips],
