@@ -30,23 +30,33 @@ def percentile_of_counts(values: np.ndarray, counts: np.ndarray, q: float) -> fl
 
 class DurationCounts:
     """Durations counted in whole microseconds from `min_s` to `max_s` (outside, in the
-    first or last count, reported as that bound): percentiles to 1 us."""
+    first or last count, reported as that bound): percentiles to 1 us. A percentile
+    reads only the span between the shortest and the longest count (a few thousand
+    entries, not the whole range: scanning it all took 1.2 ms per call here)."""
 
     def __init__(self, min_s: float = -0.1, max_s: float = 0.1):
         self._lo = int(round(min_s * 1e6))
         self._n = int(round(max_s * 1e6)) - self._lo
         self.counts = np.zeros(self._n + 1, dtype=np.int64)
+        self._first, self._last = self._n + 1, -1  # the span of indices counted
 
     def add(self, seconds: float) -> None:
-        i = int(round(seconds * 1e6)) - self._lo
-        self.counts[min(max(i, 0), self._n)] += 1
+        i = min(max(int(round(seconds * 1e6)) - self._lo, 0), self._n)
+        self.counts[i] += 1
+        if i < self._first:
+            self._first = i
+        if i > self._last:
+            self._last = i
 
     def __len__(self) -> int:
         return int(self.counts.sum())
 
     def percentile_us(self, q: float) -> float | None:
-        nz = np.flatnonzero(self.counts)
-        return percentile_of_counts((nz + self._lo).astype(float), self.counts[nz], q) if nz.size else None
+        if self._last < 0:
+            return None
+        span = self.counts[self._first : self._last + 1]
+        nz = np.flatnonzero(span)
+        return percentile_of_counts((nz + self._first + self._lo).astype(float), span[nz], q)
 
 
 # A step's cycle (the bridge's wait for the commands in lockstep, its tick's lateness in
