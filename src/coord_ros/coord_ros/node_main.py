@@ -88,6 +88,11 @@ def spin_nodes(
         # difference measured here (2026-12-22, 2 realtime runs each of 3 graphs).
         finished = until(nodes) if until is not None else Future()
         global _cpu_at_spin, _gc_pauses
+        # What start-up built lives to the end: collected once now, then left out of every
+        # later collection (a middle-generation one of it took 1.8-2.8 ms mid-run, a
+        # stalled realtime cycle).
+        gc.collect()
+        gc.freeze()
         _cpu_at_spin = time.process_time()  # the nodes are built: the rest is their run
         if os.environ.get("COORD_STATS_DIR"):
             _gc_pauses = GcPauses()
