@@ -1,9 +1,9 @@
 """arm_module: one arm's half of the decentralized law (44), as a ROS 2 node.
 
 Run one per arm, named arm_module_<arm> in the cell's namespace (parameter `arm`
-names it in the scenario). On each <arm>/joint_states it publishes the effort
-command from the coordinator's <arm>/command (psi and F_s in one message), then
-<arm>/contact_state. Parameters: docs/interfaces.md.
+names it in the scenario). On each <arm>/joint_states it publishes
+<arm>/contact_state, then the effort command from the coordinator's
+<arm>/command (psi and F_s in one message). Parameters: docs/interfaces.md.
 
 It watches the coordinator's liveliness on coordinator/group (coord_ros.coordinator_liveliness):
 in lockstep it waits for the coordinator's output as long as the coordinator is
@@ -282,17 +282,17 @@ class ArmModuleNode(Node):
         except (InputError, CdrError) as exc:
             self._reject(self._js_topic, exc)
             return
+        X, tw = self.core.contact_state()
+        data = self._contact.encode(ns, contact_state_values(X, tw))
+        self.contact_pub.publish(data)
+        self.rec.record_raw(self._rec_contact, data, ns)
         if self._states % self._capacity_every == 0:
             self._capacity_due = ns  # sent with this state's torque (_send): from that torque, every run
         self._states += 1
         if res is None:
             self._pending_since = time.monotonic()
         self._publish_mode()
-        self._send(res)  # the torque first: the driver's cycle waits for it, the coordinator has a step
-        X, tw = self.core.contact_state()
-        data = self._contact.encode(ns, contact_state_values(X, tw))
-        self.contact_pub.publish(data)
-        self.rec.record_raw(self._rec_contact, data, ns)
+        self._send(res)
 
     def _on_command(self, data: bytes) -> None:
         if not self._spoken_by_owner(self._command_speakers, self._command_in_topic, "the last safe command stays"):
