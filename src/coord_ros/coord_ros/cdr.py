@@ -277,7 +277,6 @@ class StampedDoublesEncoder:
         n = w.n
         pad = _pad(n, 8) if n_doubles else 0
         self._tail = struct.Struct("<" + "x" * pad + f"{n_doubles}d" + "x" * _pad(n + pad + 8 * n_doubles, 4))
-        self.n_doubles = n_doubles
 
     def encode(self, stamp_ns: int, values) -> bytes:
         stamp = _STAMP.pack(*divmod(int(stamp_ns), 1_000_000_000))

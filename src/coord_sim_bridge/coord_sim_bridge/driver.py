@@ -114,8 +114,9 @@ class DriverStandIn:
         out = {}
         for a, d in self.arms.items():
             # From the counts per age: constant work each second however long the run.
-            ages = np.array(sorted(d.ages), dtype=float)
-            counts = np.array([d.ages[int(x)] for x in ages], dtype=np.int64)
+            keys = sorted(d.ages)
+            ages = np.array(keys, dtype=float)
+            counts = np.array([d.ages[k] for k in keys], dtype=np.int64)
             n = int(counts.sum())
             out[a] = {
                 "steps_commanded": n,

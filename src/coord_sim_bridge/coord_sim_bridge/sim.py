@@ -283,13 +283,12 @@ class PyBulletCell:
         o = self.scenario.object
         return self.part_link[o.grasp_part(self.scenario.arms[arm].grasp)]
 
-    def _link_com_pose(self, body: int, link: int, fresh: bool = True) -> pin.SE3:
-        """CoM frame of a link. `fresh=False` reads the state of the last step
-        (cheaper; only wrong right after a joint reset)."""
+    def _link_com_pose(self, body: int, link: int) -> pin.SE3:
+        """CoM frame of a link, its forward kinematics computed now."""
         if link < 0:
             pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
         else:
-            pos, orn = p.getLinkState(body, link, computeForwardKinematics=fresh, physicsClientId=self.client)[:2]
+            pos, orn = p.getLinkState(body, link, computeForwardKinematics=True, physicsClientId=self.client)[:2]
         return _pose(pos, orn)
 
     def tool_pose(self, arm: str) -> pin.SE3:
@@ -347,7 +346,7 @@ class PyBulletCell:
         )
         p.changeConstraint(cid, maxForce=self.MAX_GRASP_FORCE, physicsClientId=self.client)
         a["constraint"] = cid
-        a["parent_frame"] = parent
+        a["parent_R"] = parent.rotation.copy()  # the constraint's parent frame in the link's CoM frame (grasp_wrench)
 
     def grip(self, arm: str, close: bool) -> tuple[bool, str]:
         """The gripper: close (attach at the current relative pose) only within
@@ -385,7 +384,7 @@ class PyBulletCell:
             return np.zeros(6)
         f0, f1, f2, m0, m1, m2 = p.getConstraintState(a["constraint"], physicsClientId=self.client)
         orn = p.getLinkState(a["body"], a["tool_link"], computeForwardKinematics=False, physicsClientId=self.client)[1]
-        R_frame = quat_xyzw_to_matrix(orn) @ a["parent_frame"].rotation  # the last step's frames
+        R_frame = quat_xyzw_to_matrix(orn) @ a["parent_R"]  # the last step's frames
         m = R_frame @ np.array([m0, m1, m2])
         return np.array([-f0, -f1, -f2, -m[0], -m[1], -m[2]])
 
