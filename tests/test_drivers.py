@@ -19,7 +19,7 @@ from coord_common.cell import initial_joint_positions
 from coord_common.config import ConfigError, load_scenario
 from coord_common.hardware import HardwareProfile, JointMap
 from coord_eval.stamp_map import StampMap, driver_clock_is_sim
-from coord_sim_bridge.driver import DriverStandIn
+from coord_sim_bridge.driver import LATE_KEPT, DriverStandIn
 from coord_sim_bridge.emulation import ArmEmulation, clock_base_ns
 
 SCENARIO = scenario_path("two_arm_transport")
@@ -225,8 +225,23 @@ def test_a_gravity_compensating_robot_applies_command_plus_g_and_the_watchdog_ho
     np.testing.assert_allclose(tau, g, atol=1e-9)  # at rest where it began: gravity alone
     driver.on_command("left", cmd, 15)
     assert driver.torque("left", 16, q, v)[1].startswith("command: commands again")
-    s = driver.summary()["left"]
+    s = driver.summary(late_steps=True)["left"]
     assert s["watchdog_trips"] == 1 and s["holds"] == [{"from_step": 14, "last_command_answered_step": 10}]
+    # The steps applied with a command more than one step old, and how old (held steps are not commanded).
+    assert s["late_steps"] == [{"step": 12, "age": 2}, {"step": 13, "age": 3}]
+    assert s["older_than_one_step_fraction"] == 2 / 4
+
+
+def test_the_late_steps_kept_are_bounded():
+    driver = DriverStandIn(_scenario(), watchdog_steps=5)
+    q, v = initial_joint_positions(_scenario(), "left"), np.zeros(7)
+    for k in range(0, 3 * LATE_KEPT, 3):  # every command answered 2 steps late
+        driver.on_command("left", np.zeros(7), k)
+        driver.torque("left", k + 2, q, v)
+    assert "late_steps" not in driver.summary()["left"]  # not in the 1 Hz diagnostics
+    s = driver.summary(late_steps=True)["left"]
+    assert len(s["late_steps"]) == LATE_KEPT and s["late_steps"][-1] == {"step": 3 * LATE_KEPT - 1, "age": 2}
+    assert s["older_than_one_step_fraction"] == 1.0
 
 
 # ---------------------------------------------------------------------- the graph

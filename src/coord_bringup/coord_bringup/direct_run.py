@@ -225,7 +225,7 @@ class DirectGraph:
             "steps": self.k,
             "missed_steps": self.missed_steps,
             "rejected_commands": 0,
-            "command_age_steps": self.driver.summary(),
+            "command_age_steps": self.driver.summary(late_steps=True),
             "arm_modules": {a: arm_module_counters(core) for a, core in self.arms.items()},
             **self.cell.actuation_summary(),
             "wall_time_s": wall_s,

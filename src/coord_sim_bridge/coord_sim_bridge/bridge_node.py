@@ -585,7 +585,7 @@ class SimBridgeNode(Node):
         self.done = True
         self.diag_updater.update()  # the final counters, at once
         self.finished.set_result(True)
-        d = self.diagnostics()
+        d = self.diagnostics(late_steps=True)
         if self.summary_file:
             with open(self.summary_file, "w") as f:
                 json.dump(d, f, indent=2)
@@ -594,14 +594,14 @@ class SimBridgeNode(Node):
             f"{self.missed_steps} missed"
         )
 
-    def diagnostics(self) -> dict:
+    def diagnostics(self, late_steps: bool = False) -> dict:
         wall = (time.monotonic() - self._wall0) if self._wall0 else 0.0
         return {
             "steps": self.k,
             "missed_steps": self.missed_steps,
             "long_waits": self.long_waits,
             "rejected_commands": self.rejections.total,
-            "command_age_steps": self.driver.summary(),
+            "command_age_steps": self.driver.summary(late_steps),
             "drivers": {a: self.scenario.arms[a].hardware.profile for a in self.names},
             "use_sim_time": bool(self.get_parameter("use_sim_time").value),
             **self.cell.actuation_summary(),

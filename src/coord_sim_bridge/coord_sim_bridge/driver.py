@@ -37,6 +37,7 @@ from coord_common.slew import SlewLimiter
 # stiffer: at 50 rad/s, an arm held so while it still grasped the box, against its partner under the
 # object law, went into a growing oscillation in realtime (docs/hardware.md, "the watchdog").
 HOLD_KP, HOLD_KV = 400.0, 40.0  # 1/s^2, 1/s
+LATE_KEPT = 200  # the steps applied with a command more than one step old, kept for the report (when, how old)
 
 
 @dataclass
@@ -53,6 +54,7 @@ class ArmDriver:
     gravity_compensated: bool = False  # the robot adds g(q) to the command
     trips: list[tuple[int, int]] = field(default_factory=list)  # (step the hold began, step the last command answered)
     slew: SlewLimiter | None = None  # the last line: |tau_k - tau_k-1| <= torque_slew_Nm per joint
+    late: list[tuple[int, int]] = field(default_factory=list)  # (step, age) of the first LATE_KEPT ages > 1
 
     def out(self, tau: np.ndarray) -> np.ndarray:
         return tau if self.slew is None else self.slew.limit(tau)[0]
@@ -94,6 +96,8 @@ class DriverStandIn:
                 what = f"command: commands again after {d.held_steps} held steps in all: hold released"
             d.holding = False
             d.ages[age] = d.ages.get(age, 0) + 1
+            if age > 1 and len(d.late) < LATE_KEPT:
+                d.late.append((step, age))
             if d.gravity_compensated:  # the robot's own gravity model, at the state the command acts on
                 return d.out(d.command + d.model.gravity_torque(q)), what
             return d.out(d.command), what
@@ -109,8 +113,10 @@ class DriverStandIn:
         d.model.update(q, v)
         return d.out(hold_torque(d.model, d.hold_q, HOLD_KP, HOLD_KV)), "hold" + (f": {why}" if why else "")
 
-    def summary(self) -> dict:
-        """Per arm: command ages (p50, p99, max, fraction older than one step), holds."""
+    def summary(self, late_steps: bool = False) -> dict:
+        """Per arm: command ages (p50, p99, max, fraction older than one step), holds;
+        with `late_steps`, the first LATE_KEPT steps applied with a command more than one
+        step old (for the run's summary, not the 1 Hz diagnostics)."""
         out = {}
         for a, d in self.arms.items():
             # From the counts per age: constant work each second however long the run.
@@ -129,4 +135,6 @@ class DriverStandIn:
                 "holds": [{"from_step": k, "last_command_answered_step": j} for k, j in d.trips],
                 "slew_limited_steps": d.slew.limited_steps if d.slew is not None else 0,
             }
+            if late_steps:
+                out[a]["late_steps"] = [{"step": k, "age": j} for k, j in d.late]
         return out
