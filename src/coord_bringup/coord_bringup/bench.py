@@ -296,6 +296,9 @@ def main(argv: list[str] | None = None) -> int:
     if parts - set(PARTS):
         print(f"error: --only takes {', '.join(PARTS)}", file=sys.stderr)
         return 2
+    if "scaling" in parts and not parts & {"floor", "lockstep", "realtime"}:  # it only adds 3 and 4 arms to those
+        print("error: --only scaling runs nothing alone: add floor, lockstep or realtime", file=sys.stderr)
+        return 2
     os.makedirs(args.out, exist_ok=True)
     scn_dir = os.path.join(repo_root(), "config", "scenarios")
     dur = f"duration={args.duration}"
