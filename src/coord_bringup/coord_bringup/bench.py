@@ -3,6 +3,12 @@ prints a table. Not part of the test suite: it measures this machine.
 
 1. The floor: the graph's processes and control topics with the control maths and
    the physics replaced by nothing (coord_bringup.bench_floor), lockstep steps/s.
+   And the other half, the maths without the messages: the nodes' cores called in one
+   process as the direct runner wires them (coord_bringup.direct_run), the median time
+   per step of the control (every arm module and the coordinator, states in, torques
+   applied) and of the physics. Lockstep runs them one after the other, so a graph
+   whose messages cost the floor's cannot step faster than 1 / (1 / floor + control +
+   physics): `ratio_bound`, the best ratio to the floor these maths allow.
 2. The graph in lockstep: the core loop alone (no recorder) and the full demo with
    its report: steps/s, and the ratio to the floor of the same run (the floor's
    processes are one per node). With 2 arms also composed: `controllers`, `driver`.
@@ -96,6 +102,28 @@ def floor(n_arms: int, steps: int) -> dict:
         "cpu_main_thread_loop_us_per_step": {
             k: 1e6 * (outs[k]["cpu_main_thread_s"] - outs[k]["cpu_startup_s"]) / steps for k in cpu
         },
+    }
+
+
+def maths_only(scenario: str, duration: float) -> dict:
+    """Item 1, the other half: the control and the physics per step, without middleware."""
+    from coord_bringup.direct_run import DirectGraph
+    from coord_common.scenario_checks import load_checked_scenario
+
+    g = DirectGraph(load_checked_scenario(scenario, []))
+    steps = g.clock.steps_in(duration)
+    try:
+        for _ in range(steps):
+            g.step()
+    finally:
+        g.close()
+    control, physics = g.cycles.percentile_us(50), g.physics.percentile_us(50)
+    return {
+        "scenario": os.path.basename(scenario),
+        "steps": steps,
+        "control_median_us": control,
+        "physics_median_us": physics,
+        "steps_per_s": 1e6 / (control + physics),  # the maths alone, one step after the other
     }
 
 
@@ -325,7 +353,11 @@ def main(argv: list[str] | None = None) -> int:
     ks = (2, 3, 4) if "scaling" in parts else (2,)
     if "floor" in parts or "lockstep" in parts:
         for k in ks:
-            note("floor", f"{k}_arms", floor(k, args.floor_steps))
+            fl = floor(k, args.floor_steps)
+            note("floor", f"{k}_arms", fl)
+            m = maths_only(os.path.join(scn_dir, f"{SCALING[k]}.yaml"), args.duration)
+            m["ratio_bound"] = 1.0 / (1.0 + fl["steps_per_s"] / m["steps_per_s"])  # floor / (floor + maths)
+            note("maths_only", f"{k}_arms", m)
     if "lockstep" in parts:
         for k in ks:
             scn = os.path.join(scn_dir, f"{SCALING[k]}.yaml")
@@ -395,6 +427,14 @@ def main(argv: list[str] | None = None) -> int:
             f"{sec:18s} {name:22s} {f(sps, '%8.0f'):>8s} {f(rms * 1e3 if rms is not None else None, '%8.4f'):>8s} "
             f"{f(p50, '%8.0f'):>8s} {f(p99, '%5.0f'):>5s} {f(mx, '%5d'):>5s} {f(frac, '%8.4f'):>8s}"
         )
+    if result.get("lockstep_core"):
+        # The bound holds for one process per node, as the floor runs; a composed graph crosses
+        # fewer processes per step than the floor does.
+        print("\nlockstep core loop, ratio to the floor (one process per node: at best floor / (floor + maths))")
+        for name, r in result["lockstep_core"].items():
+            m = result.get("maths_only", {}).get(name)
+            bound = f"at best {m['ratio_bound']:.2f}" if m else "composed: fewer crossings than the floor's"
+            print(f"{'lockstep_core':18s} {name:22s} {r['ratio_to_floor']:8.2f}   {bound}")
     print("\nCPU per step, us (all / after start-up / its main thread)")
     for sec, runs in result.items():
         if not isinstance(runs, dict):

@@ -81,7 +81,8 @@ class DirectGraph:
         self.switches: list[dict] = []
         self._grips: list = []  # gripper calls of the last step, served in this one
         self.missed_steps = 0
-        self.cycles = DurationCounts(0.0, CYCLE_MAX_S)
+        self.cycles = DurationCounts(0.0, CYCLE_MAX_S)  # the control: states in, torques applied
+        self.physics = DurationCounts(0.0, CYCLE_MAX_S)  # the simulator's step
         for a in self.names:
             if scn.arms[a].grasped:
                 self.cell.attach(a)
@@ -209,8 +210,10 @@ class DirectGraph:
             self.driver.on_command(a, self.arms[a].to_driver(res.tau), self.k)  # τ − g(q) to a compensating robot
             q, v, _ = self.cell.joint_state(a)
             self.cell.apply_torques(a, self.driver.torque(a, self.k, q, v)[0])
-        self.cycles.add(time.perf_counter() - c0)
+        c1 = time.perf_counter()
+        self.cycles.add(c1 - c0)
         self.cell.step()
+        self.physics.add(time.perf_counter() - c1)
         self.k += 1
         self._truth(self.k)
         for a in self.names:
