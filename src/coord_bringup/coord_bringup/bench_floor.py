@@ -68,6 +68,9 @@ def bridge(node, ex, arms: list[str], steps: int) -> dict:
             ex.spin_once(timeout_sec=1.0)
     wall = time.perf_counter() - t0
     publish(steps)  # tells the others to stop
+    # Until every arm has left: a writer destroyed at once may take the stop with it (an arm
+    # then waited out its 600 s, seen here).
+    _spin(ex, lambda: all(p.get_subscription_count() == 0 for p in pubs.values()), timeout_s=10.0)
     return {"steps": steps, "wall_time_s": wall, "steps_per_s": steps / wall}
 
 
