@@ -4,7 +4,7 @@
 # arms and the multi-rate coordinator, each realtime run with one process per node and
 # composed (launch_graph.sh --compose); on request, faults under load (a flood, a CPU
 # hog) and the driver profiles. Writes out/bench/bench.json and prints a table.
-#   scripts/bench.sh [--duration S] [--only floor,lockstep,realtime,scaling,multirate]
+#   scripts/bench.sh [--duration S] [--only floor,lockstep,realtime,scaling,multirate] [--repeat N]
 #   scripts/bench.sh --only flood,cpu_hog [--flood-rates 10000,1000] [--hogs 2]   (issue 15, not in the default set)
 #   scripts/bench.sh --only drivers   (issue 13: ideal, franka, ur in realtime; not in the default set)
 set -euo pipefail

@@ -39,7 +39,11 @@ prints a table. Not part of the test suite: it measures this machine.
    1 ms behind `driver_profile` ideal, franka (1 kHz) and ur (500 Hz), one process per
    node and `controllers` composed: RMS and max error, saturation, RMS against ideal's.
 
-    python -m coord_bringup.bench [--duration 4.0] [--out out/bench] [--only floor,lockstep,...]
+    python -m coord_bringup.bench [--duration 4.0] [--out out/bench] [--only floor,lockstep,...] [--repeat N]
+
+With `--repeat N` each realtime and multi-rate configuration runs N times: its row is the
+median run by late commands, `repeats` in bench.json holds every run's figures, and a
+table gives the spread.
     python -m coord_bringup.bench --only flood,cpu_hog [--flood-rates 10000,1000] [--hogs 2]
 """
 
@@ -271,6 +275,26 @@ def cpu_hog_run(scenario: str, sets: list[str], hogs: int, out_dir: str, quiet: 
     return r
 
 
+def repeated(n: int, scenario: str, sets: list[str], out_dir: str, compose: str) -> dict:
+    """A realtime graph run n times: the median run by the fraction of late commands (its worst
+    arm), with every run's figures in `repeats` (the realtime figures move from run to run)."""
+    if n == 1:
+        return graph(scenario, sets, "realtime", True, out_dir, compose=compose)
+    runs = [graph(scenario, sets, "realtime", True, f"{out_dir}_{i}", compose=compose) for i in range(n)]
+    late = [_ages(r)[3] for r in runs]
+    order = sorted(range(n), key=lambda i: late[i] if late[i] is not None else float("inf"))
+    median = dict(runs[order[(n - 1) // 2]])
+    median["repeats"] = [
+        {
+            "older_than_one_step_fraction": late[i],
+            "steps_per_s": r.get("steps_per_s"),
+            "rms_position_error_m": r.get("rms_position_error_m"),
+        }
+        for i, r in enumerate(runs)
+    ]
+    return median
+
+
 def _ages(r: dict) -> tuple:
     a = r.get("command_age_steps") or {}
     if not a:
@@ -310,6 +334,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=4.0, help="simulated seconds per graph run")
     ap.add_argument("--floor-steps", type=int, default=3000)
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="realtime and multi-rate: runs of each configuration (the table shows the median run by late "
+        "commands, and the spread over all)",
+    )
     ap.add_argument("--out", default=os.path.join("out", "bench"))
     ap.add_argument(
         "--only",
@@ -323,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
     parts = set(args.only.split(","))
     if parts - set(PARTS):
         print(f"error: --only takes {', '.join(PARTS)}", file=sys.stderr)
+        return 2
+    if args.repeat < 1:
+        print("error: --repeat must be at least 1", file=sys.stderr)
         return 2
     if "scaling" in parts and not parts & {"floor", "lockstep", "realtime"}:  # it only adds 3 and 4 arms to those
         print("error: --only scaling runs nothing alone: add floor, lockstep or realtime", file=sys.stderr)
@@ -381,7 +415,7 @@ def main(argv: list[str] | None = None) -> int:
             for compose in COMPOSITIONS if k == 2 else COMPOSITIONS[:2]:
                 for dt in (0.002, 0.001):
                     out = os.path.join(tmp, f"rt_{k}_{dt}_{compose}")
-                    r = graph(scn, [dur, f"dt={dt}"], "realtime", True, out, compose=compose)
+                    r = repeated(args.repeat, scn, [dur, f"dt={dt}"], out, compose)
                     lock = locks.get(dt)
                     if lock and lock.get("rms_position_error_m") and r.get("rms_position_error_m") is not None:
                         r["rms_ratio_to_lockstep"] = r["rms_position_error_m"] / lock["rms_position_error_m"]
@@ -392,7 +426,8 @@ def main(argv: list[str] | None = None) -> int:
         for compose in COMPOSITIONS[:2]:
             for n in (1, 2, 4):
                 sets = [dur, f"coordinator.period_steps={n}"]
-                r = graph(scn, sets, "realtime", True, os.path.join(tmp, f"mr_{n}_{compose}"), compose=compose)
+                out = os.path.join(tmp, f"mr_{n}_{compose}")
+                r = repeated(args.repeat, scn, sets, out, compose)
                 note("multirate_dt_1ms", f"period_{n}" + ("" if compose == "none" else f"_{compose}"), r)
     if "drivers" in parts:  # issue 13: each profile at its rate, against ideal's
         scn = os.path.join(scn_dir, f"{SCALING[2]}.yaml")
@@ -427,6 +462,21 @@ def main(argv: list[str] | None = None) -> int:
             f"{sec:18s} {name:22s} {f(sps, '%8.0f'):>8s} {f(rms * 1e3 if rms is not None else None, '%8.4f'):>8s} "
             f"{f(p50, '%8.0f'):>8s} {f(p99, '%5.0f'):>5s} {f(mx, '%5d'):>5s} {f(frac, '%8.4f'):>8s}"
         )
+    spread = [
+        (sec, name, [x["older_than_one_step_fraction"] for x in r["repeats"]])
+        for sec, runs in result.items()
+        if isinstance(runs, dict)
+        for name, r in runs.items()
+        if isinstance(r, dict) and r.get("repeats")
+    ]
+    if spread:
+        print("\nrealtime over repeated runs: commands > 1 step old, worst arm, each run (min / median / max)")
+        for sec, name, fractions in spread:
+            fr = sorted(x for x in fractions if x is not None)
+            if not fr:
+                continue
+            cells = " ".join(f"{x:.4f}" for x in fr)
+            print(f"{sec:18s} {name:22s} {cells}   ({fr[0]:.4f} / {fr[(len(fr) - 1) // 2]:.4f} / {fr[-1]:.4f})")
     if result.get("lockstep_core"):
         # The bound holds for one process per node, as the floor runs; a composed graph crosses
         # fewer processes per step than the floor does.
