@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from coord_common.path_clock import PathClock
@@ -100,6 +100,7 @@ def test_a_stop_comes_to_rest_smoothly_and_a_resume_during_it_waits_for_rest(t_s
 
 @settings(max_examples=50, deadline=None)
 @given(into=st.floats(0.0, 1.0), stop_share=st.floats(0.05, 0.4), ramp=st.floats(0.1, 1.0))
+@example(into=1.0, stop_share=0.25, ramp=0.13627472133655713)  # the rate rounded past 1 at the ramp's end
 def test_a_stop_during_a_resume_carries_its_rising_rate_on(into, stop_share, ramp):
     stop = stop_share * ramp  # the coordinator's: a 0.1 s stop, 0.25 s or 1 s resumes
     c = PathClock()

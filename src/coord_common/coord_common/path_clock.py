@@ -117,8 +117,8 @@ class PathClock:
         # (with a stop shorter than 0.4 of the resume's ramp, as the coordinator's, it is not).
         d0 = rdot * ramp_s if mode == STOP else 0.0
         peak = max(r * (1.0 - _blend(u)[0]) + d0 * _slope_term(u)[0] for u in _PEAK_SAMPLES) if d0 > 0 else r
-        if peak > 1.0:
-            d0 *= max(0.0, 1.0 - r) / (peak - r)
+        if peak > 1.0:  # r at 1 already (rounded past it at a ramp's end): nothing left to rise
+            d0 = d0 * max(0.0, 1.0 - r) / (peak - r) if peak > r else 0.0
         self._d0 = d0
         self.changes.append((t, mode, tau))
 
