@@ -8,7 +8,9 @@ prints a table. Not part of the test suite: it measures this machine.
    per step of the control (every arm module and the coordinator, states in, torques
    applied) and of the physics. Lockstep runs them one after the other, so a graph
    whose messages cost the floor's cannot step faster than 1 / (1 / floor + control +
-   physics): `ratio_bound`, the best ratio to the floor these maths allow.
+   physics): `ratio_bound`, the best ratio to the floor these maths allow. With the
+   control taken to nothing but the simulator's own work (its state reads, torque writes
+   and step): `ratio_bound_simulator_alone`.
 2. The graph in lockstep: the core loop alone (no recorder) and the full demo with
    its report: steps/s, and the ratio to the floor of the same run (the floor's
    processes are one per node). With 2 arms also composed: `controllers`, `driver`.
@@ -121,13 +123,15 @@ def maths_only(scenario: str, duration: float) -> dict:
             g.step()
     finally:
         g.close()
-    control, physics = g.cycles.percentile_us(50), g.physics.percentile_us(50)
+    control, physics, io = g.cycles.percentile_us(50), g.physics.percentile_us(50), g.sim_io.percentile_us(50)
     return {
         "scenario": os.path.basename(scenario),
         "steps": steps,
-        "control_median_us": control,
+        "control_median_us": control,  # of it, the simulator's state reads and torque writes:
+        "simulator_io_median_us": io,
         "physics_median_us": physics,
         "steps_per_s": 1e6 / (control + physics),  # the maths alone, one step after the other
+        "simulator_steps_per_s": 1e6 / (io + physics),  # PyBullet's part alone: what the bridge must do
     }
 
 
@@ -391,6 +395,8 @@ def main(argv: list[str] | None = None) -> int:
             note("floor", f"{k}_arms", fl)
             m = maths_only(os.path.join(scn_dir, f"{SCALING[k]}.yaml"), args.duration)
             m["ratio_bound"] = 1.0 / (1.0 + fl["steps_per_s"] / m["steps_per_s"])  # floor / (floor + maths)
+            # With no control at all: the floor's messages and the simulator's own work per step.
+            m["ratio_bound_simulator_alone"] = 1.0 / (1.0 + fl["steps_per_s"] / m["simulator_steps_per_s"])
             note("maths_only", f"{k}_arms", m)
     if "lockstep" in parts:
         for k in ks:
@@ -483,7 +489,12 @@ def main(argv: list[str] | None = None) -> int:
         print("\nlockstep core loop, ratio to the floor (one process per node: at best floor / (floor + maths))")
         for name, r in result["lockstep_core"].items():
             m = result.get("maths_only", {}).get(name)
-            bound = f"at best {m['ratio_bound']:.2f}" if m else "composed: fewer crossings than the floor's"
+            bound = (
+                f"at best {m['ratio_bound']:.2f}; with no control at all, PyBullet's part alone: "
+                f"{m['ratio_bound_simulator_alone']:.2f}"
+                if m
+                else "composed: fewer crossings than the floor's"
+            )
             print(f"{'lockstep_core':18s} {name:22s} {r['ratio_to_floor']:8.2f}   {bound}")
     print("\nCPU per step, us (all / after start-up / its main thread)")
     for sec, runs in result.items():

@@ -83,6 +83,7 @@ class DirectGraph:
         self.missed_steps = 0
         self.cycles = DurationCounts(0.0, CYCLE_MAX_S)  # the control: states in, torques applied
         self.physics = DurationCounts(0.0, CYCLE_MAX_S)  # the simulator's step
+        self.sim_io = DurationCounts(0.0, CYCLE_MAX_S)  # of the control's time: reading states, applying torques
         for a in self.names:
             if scn.arms[a].grasped:
                 self.cell.attach(a)
@@ -162,8 +163,11 @@ class DirectGraph:
         c0 = time.perf_counter()
         results: dict[str, StepResult | None] = {}
         contacts = {}
+        io = 0.0
         for a in self.names:
+            t = time.perf_counter()
             q, v, _ = self.cell.joint_state(a)
+            io += time.perf_counter() - t
             self.coordinator.on_joint_state(a, q, v)
             results[a] = self.arms[a].on_joint_state(ns, q, v)
             X, twist = self.arms[a].contact_state()
@@ -208,10 +212,16 @@ class DirectGraph:
                 self.missed_steps += 1
                 res = self.arms[a].on_timeout()
             self.driver.on_command(a, self.arms[a].to_driver(res.tau), self.k)  # τ − g(q) to a compensating robot
+            t = time.perf_counter()
             q, v, _ = self.cell.joint_state(a)
-            self.cell.apply_torques(a, self.driver.torque(a, self.k, q, v)[0])
+            io += time.perf_counter() - t
+            tau = self.driver.torque(a, self.k, q, v)[0]
+            t = time.perf_counter()
+            self.cell.apply_torques(a, tau)
+            io += time.perf_counter() - t
         c1 = time.perf_counter()
         self.cycles.add(c1 - c0)
+        self.sim_io.add(io)
         self.cell.step()
         self.physics.add(time.perf_counter() - c1)
         self.k += 1
