@@ -6,8 +6,16 @@ import os
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from coord_common.config import load_scenario
+
+# The property tests draw the same examples on every run, so that a suite (CI) never fails
+# on a first-time find; HYPOTHESIS_PROFILE=explore draws new ones (run it after changing
+# the maths: it found the path clock's division by zero of 2026-12-24).
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENARIOS = os.path.join(REPO, "config", "scenarios")
