@@ -197,8 +197,10 @@ def test_a_coordinator_process_killed_with_sigkill_and_started_again_resumes_the
     one's endpoints stay in the graph view for DDS's participant lease), a new process
     launched 1 s of the run later. Its start-up takes a second or two of wall time while the
     grasps hold and the simulation runs on (the arms do not wait for an absent coordinator):
-    the run is long enough for it to come up under load."""
+    the run goes at most at real time, as a robot does, so it is long enough for it to come
+    up under load (unpaced, 10 s of the run once passed in 4.9 s, before it was up)."""
     import signal
+    import time
 
     from test_faults_arm_graph import _applied_torque_steps, _object_path
 
@@ -211,7 +213,12 @@ def test_a_coordinator_process_killed_with_sigkill_and_started_again_resumes_the
     state = {}
 
     def during(nodes, executor):
-        k = nodes["sim_bridge"].k
+        bridge = nodes["sim_bridge"]
+        k = bridge.k
+        wall0 = state.setdefault("wall0", time.monotonic() - k * bridge.scenario.dt)
+        ahead = wall0 + k * bridge.scenario.dt - time.monotonic()
+        if ahead > 0:  # at most real time
+            time.sleep(ahead)
         if "killed" not in state and k >= KILL_AT:
             first.send_signal(signal.SIGKILL)
             state["killed"] = k
