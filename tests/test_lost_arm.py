@@ -100,6 +100,41 @@ def test_a_member_whose_stamps_stop_is_lost_and_the_path_held_while_it_still_gra
     assert core.path.mode == "run" and core._last_t == pytest.approx(core._last_run_t - 0.301 - 0.5 * RESUME_RAMP_S)
 
 
+def test_after_a_stall_of_every_member_the_first_one_back_does_not_get_the_others_lost():
+    scn, core = _core(lost_after_steps=3)
+    _feed(core, scn, ["left", "right"], range(0, 100))
+    # Every module silent for 4 steps (a DDS stall held them all up), then left's state comes first:
+    # by stamps right lags 5 steps (lost_after_steps 3), but left has sent one state since right's last.
+    _feed(core, scn, ["left"], [104])
+    assert core.group.status["right"] == COOPERATIVE
+    _feed(core, scn, ["right"], [104])
+    _feed(core, scn, ["left", "right"], range(105, 130))
+    assert core.members == ["left", "right"] and not core.lost
+    # One that stays silent is still lost, once the others have sent as many states as the bound has steps.
+    _feed(core, scn, ["left"], range(130, 133))
+    assert core.group.status["right"] == COOPERATIVE
+    _feed(core, scn, ["left"], [133])
+    assert core.group.status["right"] == LOST and "lags the other members' by 4 steps" in core.fault_log[0]
+
+
+def test_after_a_stall_of_every_member_the_first_one_back_does_not_get_the_others_stalled():
+    scn = load_scenario(scenario_path("two_arm_transport"), [])
+    core = CoordinatorCore(scn, lost_after_steps=250, stall_after_steps=3)
+    for a in scn.arm_names:
+        core.on_capacity(a, np.full(6, 200.0))
+    _feed(core, scn, ["left", "right"], range(0, 100))
+    _feed(core, scn, ["left"], [104])  # right 5 steps behind by stamps, one state of left's since its last
+    assert not core.stalled
+    _feed(core, scn, ["right"], [104])
+    # No step for 5 steps, more than a stall: the path stood where it was meanwhile, and resumes from rest.
+    assert "no step from t = 0.099 s to t = 0.104 s (every member silent)" in core.fault_log[-1]
+    assert core.path.mode == "ramp" and core.path.at(0.104) == (pytest.approx(0.099), 0.0, 0.0)
+    _feed(core, scn, ["left"], range(105, 108))
+    assert not core.stalls
+    _feed(core, scn, ["left"], [108])  # right silent while left sent 4 states: stalled
+    assert core.stalled == {"right": 4 * DT} and "right stalled at t = 0.104 s" in core.fault_log[-1]
+
+
 MOVING = (
     "trajectory.waypoints=[{time: 0.0, position: [0.0, -0.15, 0.45], rpy: [0.0, 0.0, 0.0]},"
     " {time: 1.0, position: [0.0, 0.15, 0.45], rpy: [0.0, 0.0, 0.0]}]"

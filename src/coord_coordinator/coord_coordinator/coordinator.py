@@ -63,6 +63,12 @@ LEAVE_CHECK_PERIOD_S = 0.05  # how finely the leave check samples the rest of th
 LEAVE_FLAGS_PERIOD_S = 0.5  # how often the group's published can_leave flags are refreshed
 UNHEARD_AFTER_S = 1.0  # a member not heard of at all is lost after this much of the others' time
 FIRST_STATES_GRACE_S = 0.1  # after a member's first state, this much of the others' time before its stamps count
+# A member whose stamps lag is stalled or lost only once the others have sent this many states
+# since its last (or as many as the bound has steps, if fewer). After a stall of every member at
+# once (a DDS stall: one process SIGSTOPped once held up another's traffic too), the first one
+# back is hundreds of steps ahead of the rest until their next state, a moment later: stamps
+# alone dropped a healthy arm then.
+MIN_OTHER_STATES = 10
 STALL_STOP_S = 0.1  # a member stalled: the path's rate falls to 0 over this (PathClock.stop)
 STALL_RESUME_S = 0.25  # ... and, no member stalling, rises to 1 again over this
 STALL_SHED_FACTOR = 2  # lagging this many times stall_after_steps, a stalled member's share goes to the others
@@ -141,6 +147,8 @@ class CoordinatorCore:
         self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
         self._advanced_at: dict[str, int] = {}  # arm -> the others' newest stamp at its last state
         self._first_heard: dict[str, int] = {}  # arm -> the others' newest stamp at its first state
+        self._states_taken: dict[str, int] = {}  # arm -> contact states taken from it
+        self._others_taken_at: dict[str, int] = {}  # arm -> the others' states taken, at its last state
         self.lost: dict[str, dict] = {}  # arm -> {time, why, outcome} of its last loss
         self.fault_log: list[str] = []  # lines for the node to log (and drain)
         self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
@@ -408,9 +416,16 @@ class CoordinatorCore:
 
     def _silent_while_others_moved(self, a: str, members: list[str], bound: int) -> bool:
         """Has member `a` (heard of) sent nothing while the others moved on by more than
-        `bound` (ns), past the grace of its first states (_others_past_grace)?"""
+        `bound` (ns), past the grace of its first states (_others_past_grace), and sent
+        MIN_OTHER_STATES states meanwhile (or as many as the bound has steps)?"""
         others = self._others_past_grace(a, members)
-        return others is not None and others - self._advanced_at.get(a, self.sync.newest[a]) > bound
+        if others is None or others - self._advanced_at.get(a, self.sync.newest[a]) <= bound:
+            return False
+        return self._others_sent_since(a) >= min(MIN_OTHER_STATES, bound // self.clock.dt_ns)
+
+    def _others_sent_since(self, a: str) -> int:
+        """The contact states taken from the other arms since member `a`'s last."""
+        return sum(n for o, n in self._states_taken.items() if o != a) - self._others_taken_at.get(a, 0)
 
     def _update_stalls(self) -> None:
         """Which members lag the others by more than `stall_after_steps` (heard of, past their
@@ -426,7 +441,11 @@ class CoordinatorCore:
                 if newest[a] < self.last_stamp - self.sync.tolerance_ns:
                     now[a] = lag
                 continue
-            if lag > self._stall_after_ns and self._others_past_grace(a, members) is not None:
+            if (
+                lag > self._stall_after_ns
+                and self._others_past_grace(a, members) is not None
+                and self._others_sent_since(a) >= min(MIN_OTHER_STATES, self.stall_after_steps)
+            ):
                 now[a] = lag
         t = self._last_run_t
         for a in set(self.stalled) - set(now):
@@ -650,11 +669,30 @@ class CoordinatorCore:
         # Where the others' stamps stood when this arm last sent (the stale-stamp check).
         self._advanced_at[arm] = max((v for o, v in self.sync.newest.items() if o != arm), default=ns)
         self._first_heard.setdefault(arm, self._advanced_at[arm])
+        self._states_taken[arm] = self._states_taken.get(arm, 0) + 1
+        self._others_taken_at[arm] = sum(n for o, n in self._states_taken.items() if o != arm)
         if self._gone or self._lost_after_ns:
             self._check_lost()
         if self._stall_after_ns:
             self._update_stalls()
         return self._maybe_compute()
+
+    def _hold_over_gap(self, t_prev: float, t: float) -> None:
+        """No step was formed from t_prev to t, longer than a stall (realtime): every member was
+        silent (a DDS stall held them all up, or the coordinator itself), the drivers have braked
+        the arms meanwhile, and x_d ran on. The path stands where it was at t_prev instead, and
+        resumes from rest, so the step after the gap does not chase x_d a gap ahead."""
+        gap_s = max(self._stall_after_ns, self.period_steps * self.clock.dt_ns) * 1e-9
+        if not self._stall_after_ns or t - t_prev <= gap_s + 1e-12:
+            return
+        if self._resume_from is not None or self._held_for is not None or self.path.mode in ("hold", "stop"):
+            return  # starting mid-run, or held already: their own resume applies
+        tau = self.path.hold(t_prev)
+        self.path.resume(t, STALL_RESUME_S)
+        self.fault_log.append(
+            f"no step from t = {t_prev:.3f} s to t = {t:.3f} s (every member silent): the path stood at "
+            f"t = {tau:.3f} s of the path and resumes from rest, at full rate {STALL_RESUME_S:g} s later"
+        )
 
     def _path_moves_ahead(self) -> bool:
         """Does the path move anywhere after the path time of the last step?"""
@@ -736,6 +774,7 @@ class CoordinatorCore:
         # Trajectory time: from the start of the run, in the reference arm's stamps
         # (only differences of stamps are used: they may start anywhere).
         t = seconds(ns - self.sync.origin[ref])
+        self._hold_over_gap(self._last_run_t, t)
         self._last_run_t = self._last_t = t
         rate = None
         if self._resume_from is not None:  # started mid-run: the path stands where the arms hold it
