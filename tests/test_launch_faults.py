@@ -167,6 +167,19 @@ def test_an_arm_module_killed_mid_lift_the_other_two_hold_the_box_and_the_run_go
     no_process_left(out)
 
 
+def _more_than_the_left_stalled(out) -> str:
+    """What stalled besides the SIGSTOPped left module ('' if nothing): the bridge's stepping
+    (its t = 3.00 s to 3.50 s lines more than 0.7 s apart), or the right module's joint states."""
+    lines = (out / "logs" / "sim_bridge.log").read_text()
+    stamps = {m[2]: float(m[1]) for m in re.finditer(r"\[(\d+\.\d+)\] \[sim_bridge\]: t = (3\.00|3\.50) s", lines)}
+    if len(stamps) == 2 and stamps["3.50"] - stamps["3.00"] > 0.7:
+        return f"the bridge's t = 3.00 s to 3.50 s took {stamps['3.50'] - stamps['3.00']:.2f} s"
+    right = (out / "logs" / "arm_right.log").read_text()
+    if "right/joint_states (joint state: stamped 0.5" in right:
+        return "the right module's joint states stopped too"
+    return ""
+
+
 @pytest.mark.slow
 def test_an_arm_module_stopped_half_a_second_in_realtime_stalls_is_lost_and_the_box_is_held(tmp_path):
     """two_arm_transport in realtime at dt = 2 ms (the UR's rate: at 1 kHz this graph does not
@@ -176,11 +189,22 @@ def test_an_arm_module_stopped_half_a_second_in_realtime_stalls_is_lost_and_the_
     watchdog brakes it after 25 ms; it is lost by its liveliness and the box is held where it
     is (docs/modes.md "A stalled member"), or, back first, it is in step again. Measured by
     hand: within 2.9-3.5 mm through the fault (3 runs); the bound here is the verdict's, as
-    an undisturbed realtime run reaches 2.3-4.6 mm."""
-    out = tmp_path / "run"
-    run = launch_and_kill(
-        "two_arm_transport", "left", "t = 3.00 s", out, ["dt=0.002", "duration=5.0"], stop_s=0.5, timing="realtime"
-    )
+    an undisturbed realtime run reaches 2.3-4.6 mm.
+
+    The fault must be the left module's stall alone. In about one run in six here, Fast DDS
+    held up more than the stopped process for as long as it was stopped: the bridge's own
+    stepping, or the right module's joint states too. Such a run is a different fault (a stall
+    of the whole graph, or of every arm at once), so it is run again, up to three times."""
+    for attempt in range(3):
+        out = tmp_path / f"run{attempt}"
+        run = launch_and_kill(
+            "two_arm_transport", "left", "t = 3.00 s", out, ["dt=0.002", "duration=5.0"], stop_s=0.5, timing="realtime"
+        )
+        why = _more_than_the_left_stalled(out)
+        if not why:
+            break
+        print(f"\nattempt {attempt + 1}: not the left module's stall alone ({why}): run again")
+    assert not why, f"three runs, none a stall of the left module alone: {why}"
     assert run.returncode == 0, run.stderr[-3000:]
     report = json.loads((out / "report.json").read_text())
     log = (out / "logs" / "coordinator.log").read_text()
