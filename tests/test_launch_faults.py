@@ -191,7 +191,7 @@ def test_an_arm_module_stopped_half_a_second_in_realtime_stalls_is_lost_and_the_
     hand: within 2.9-3.5 mm through the fault (3 runs); the bound here is the verdict's, as
     an undisturbed realtime run reaches 2.3-4.6 mm.
 
-    The fault must be the left module's stall alone. In about one run in six here, Fast DDS
+    The fault must be the left module's stall alone. In about one run in eight here (6 of 51), Fast DDS
     held up more than the stopped process for as long as it was stopped: the bridge's own
     stepping, or the right module's joint states too. Such a run is a different fault (a stall
     of the whole graph, or of every arm at once), so it is run again, up to three times."""

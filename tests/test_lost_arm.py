@@ -49,9 +49,9 @@ def test_a_forgotten_source_is_not_waited_for_and_its_lag_is_measured():
 
 
 # ---------------------------------------------------------------------- the core
-def _core(*overrides, lost_after_steps=5, scenario="two_arm_transport"):
+def _core(*overrides, lost_after_steps=5, stall_after_steps=0, scenario="two_arm_transport"):
     scn = load_scenario(scenario_path(scenario), list(overrides))
-    core = CoordinatorCore(scn, lost_after_steps=lost_after_steps)
+    core = CoordinatorCore(scn, lost_after_steps=lost_after_steps, stall_after_steps=stall_after_steps)
     for a in scn.arm_names:
         core.on_capacity(a, np.full(6, 200.0))
     return scn, core
@@ -118,10 +118,7 @@ def test_after_a_stall_of_every_member_the_first_one_back_does_not_get_the_other
 
 
 def test_after_a_stall_of_every_member_the_first_one_back_does_not_get_the_others_stalled():
-    scn = load_scenario(scenario_path("two_arm_transport"), [])
-    core = CoordinatorCore(scn, lost_after_steps=250, stall_after_steps=3)
-    for a in scn.arm_names:
-        core.on_capacity(a, np.full(6, 200.0))
+    scn, core = _core(lost_after_steps=250, stall_after_steps=3)
     _feed(core, scn, ["left", "right"], range(0, 100))
     _feed(core, scn, ["left"], [104])  # right 5 steps behind by stamps, one state of left's since its last
     assert not core.stalled
