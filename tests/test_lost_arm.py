@@ -123,8 +123,11 @@ def test_after_a_stall_of_every_member_the_first_one_back_does_not_get_the_other
     _feed(core, scn, ["left"], [104])  # right 5 steps behind by stamps, one state of left's since its last
     assert not core.stalled
     _feed(core, scn, ["right"], [104])
-    # No step for 5 steps, more than a stall: the path stood where it was meanwhile, and resumes from rest.
-    assert "no step from t = 0.099 s to t = 0.104 s (every member silent)" in core.fault_log[-1]
+    # No step for 5 steps, more than a stall: the path is held where the object is (it stood still:
+    # where the path was at the last step), and resumes from rest.
+    gap, held = core.fault_log[-2:]
+    assert gap.startswith("no step from t = 0.099 s to t = 0.104 s (every member silent): the path is held")
+    assert "the path is held at t = 0.099 s, the nearest point of it to the object" in held
     assert core.path.mode == "ramp" and core.path.at(0.104) == (pytest.approx(0.099), 0.0, 0.0)
     _feed(core, scn, ["left"], range(105, 108))
     assert not core.stalls
@@ -257,6 +260,24 @@ def test_a_lost_arm_outside_the_group_changes_no_members_and_a_leave_request_is_
     assert "it was not in the group" in core.fault_log[-1]
     assert core.request_cooperative(out_arm, False) == (True, f"{out_arm}: already out of the group (lost)")
 
+
+
+def test_a_path_held_over_a_gap_of_every_member_stands_where_the_object_went_on_to():
+    """No step for 4 steps (every member silent), the object carried on along the path meanwhile
+    (a driver without a watchdog keeps the last torques): the path is held where the object is,
+    not pulled back to where the last step left it, and resumes from rest."""
+    import pinocchio as pin
+
+    scn, core = _core(MOVING, lost_after_steps=250, stall_after_steps=3)
+    traj = core.law.trajectory
+    for k in [*range(0, 400), 404]:
+        d = traj.sample(k * 1e-3)
+        X = pin.SE3(d.rotation, d.position)
+        for a in ("left", "right"):
+            core.on_contact(a, k * DT, X * scn.object.grasp_in_root(scn.arms[a].grasp), np.zeros(6))
+    assert "no step from t = 0.399 s to t = 0.404 s" in core.fault_log[-2]
+    assert "the path is held at t = 0.404 s, the nearest point of it to the object" in core.fault_log[-1]
+    assert core.path.mode == "ramp" and core.path.at(0.404) == (pytest.approx(0.404), 0.0, 0.0)
 
 def test_a_stalled_member_does_not_hold_the_steps_up_and_the_path_comes_to_rest_until_it_is_in_step():
     scn = load_scenario(scenario_path("two_arm_transport"), [])

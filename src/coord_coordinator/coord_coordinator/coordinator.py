@@ -147,8 +147,8 @@ class CoordinatorCore:
         self._gone: dict[str, str] = {}  # arm -> why, acted on at the next contact state of any arm
         self._advanced_at: dict[str, int] = {}  # arm -> the others' newest stamp at its last state
         self._first_heard: dict[str, int] = {}  # arm -> the others' newest stamp at its first state
-        self._states_taken: dict[str, int] = {}  # arm -> contact states taken from it
-        self._others_taken_at: dict[str, int] = {}  # arm -> the others' states taken, at its last state
+        self._states_taken = 0  # contact states taken, of every arm
+        self._taken_at: dict[str, int] = {}  # arm -> _states_taken at its last state
         self.lost: dict[str, dict] = {}  # arm -> {time, why, outcome} of its last loss
         self.fault_log: list[str] = []  # lines for the node to log (and drain)
         self._held_for: tuple[str, bool] | None = None  # (lost arm, whether its release resumes the path)
@@ -424,8 +424,8 @@ class CoordinatorCore:
         return self._others_sent_since(a) >= min(MIN_OTHER_STATES, bound // self.clock.dt_ns)
 
     def _others_sent_since(self, a: str) -> int:
-        """The contact states taken from the other arms since member `a`'s last."""
-        return sum(n for o, n in self._states_taken.items() if o != a) - self._others_taken_at.get(a, 0)
+        """The contact states taken from the other arms since member `a`'s last (none of its own since)."""
+        return self._states_taken - self._taken_at.get(a, 0)
 
     def _update_stalls(self) -> None:
         """Which members lag the others by more than `stall_after_steps` (heard of, past their
@@ -669,30 +669,33 @@ class CoordinatorCore:
         # Where the others' stamps stood when this arm last sent (the stale-stamp check).
         self._advanced_at[arm] = max((v for o, v in self.sync.newest.items() if o != arm), default=ns)
         self._first_heard.setdefault(arm, self._advanced_at[arm])
-        self._states_taken[arm] = self._states_taken.get(arm, 0) + 1
-        self._others_taken_at[arm] = sum(n for o, n in self._states_taken.items() if o != arm)
+        self._states_taken += 1
+        self._taken_at[arm] = self._states_taken
         if self._gone or self._lost_after_ns:
             self._check_lost()
         if self._stall_after_ns:
             self._update_stalls()
         return self._maybe_compute()
 
-    def _hold_over_gap(self, t_prev: float, t: float) -> None:
+    def _hold_over_gap(self, t_prev: float, t: float) -> bool:
         """No step was formed from t_prev to t, longer than a stall (realtime): every member was
-        silent (a DDS stall held them all up, or the coordinator itself), the drivers have braked
-        the arms meanwhile, and x_d ran on. The path stands where it was at t_prev instead, and
-        resumes from rest, so the step after the gap does not chase x_d a gap ahead."""
+        silent (a DDS stall held them all up, or the coordinator itself) while x_d ran on. The
+        path is held as for a lost arm, where the object is along it (the bridge's watchdog
+        brakes the arms meanwhile; a driver without one leaves them on their last torque), and
+        resumes from rest, so the step after the gap does not chase x_d a gap ahead. Returns
+        whether to resume it once this step has placed the hold."""
         gap_s = max(self._stall_after_ns, self.period_steps * self.clock.dt_ns) * 1e-9
         if not self._stall_after_ns or t - t_prev <= gap_s + 1e-12:
-            return
+            return False
         if self._resume_from is not None or self._held_for is not None or self.path.mode in ("hold", "stop"):
-            return  # starting mid-run, or held already: their own resume applies
+            return False  # starting mid-run, or held already: their own resume applies
         tau = self.path.hold(t_prev)
-        self.path.resume(t, STALL_RESUME_S)
+        self._hold_from = (tau, t_prev)
         self.fault_log.append(
-            f"no step from t = {t_prev:.3f} s to t = {t:.3f} s (every member silent): the path stood at "
-            f"t = {tau:.3f} s of the path and resumes from rest, at full rate {STALL_RESUME_S:g} s later"
+            f"no step from t = {t_prev:.3f} s to t = {t:.3f} s (every member silent): the path is held where the "
+            f"object is and resumes from rest, at full rate {STALL_RESUME_S:g} s later"
         )
+        return True
 
     def _path_moves_ahead(self) -> bool:
         """Does the path move anywhere after the path time of the last step?"""
@@ -774,7 +777,7 @@ class CoordinatorCore:
         # Trajectory time: from the start of the run, in the reference arm's stamps
         # (only differences of stamps are used: they may start anywhere).
         t = seconds(ns - self.sync.origin[ref])
-        self._hold_over_gap(self._last_run_t, t)
+        resume_after_gap = self._hold_over_gap(self._last_run_t, t)
         self._last_run_t = self._last_t = t
         rate = None
         if self._resume_from is not None:  # started mid-run: the path stands where the arms hold it
@@ -803,6 +806,8 @@ class CoordinatorCore:
             self.fault_log.append(
                 f"at t = {t:.3f} s: the path is held at t = {tau:.3f} s, the nearest point of it to the object"
             )
+        if resume_after_gap:
+            self.path.resume(t, STALL_RESUME_S)
         if self.predict_steps or self.sample_mid_step:
             q, v, t = self._compensate(q, v, t, members)
         if not running:
